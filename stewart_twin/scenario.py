@@ -63,7 +63,7 @@ from typing import Any
 
 from stewart_twin import SCENARIOS_DIR
 from stewart_twin.aircraft.jsbsim_source import AIRCRAFT
-from stewart_twin.aircraft.pilot import ENTRY_MODES, FAA_BANK_DEG, UPSET_KINDS
+from stewart_twin.aircraft.pilot import ENTRY_MODES, FAA_BANK_DEG, UPSET_KINDS, PilotConfig
 from stewart_twin.cues import AircraftCues
 from stewart_twin.errors import ConvergenceError, SimulationError, UserError
 
@@ -83,6 +83,9 @@ class _Field:
 
 
 _F = _Field
+# The pilot's defaults live in PilotConfig only; the schema and Scenario read them from there.
+_MISSING = dataclasses.MISSING
+_PILOT = {f.name: f.default for f in dataclasses.fields(PilotConfig) if f.default is not _MISSING}
 SCHEMA: dict[str, dict[str, _Field]] = {
     "": {
         "name": _F("name", str, ""),
@@ -103,24 +106,32 @@ SCHEMA: dict[str, dict[str, _Field]] = {
         "heading_deg": _F("heading_deg", float, 90.0, 0.0, 360.0),
     },
     "entry": {
-        "mode": _F("entry_mode", str, "fly-in", choices=ENTRY_MODES),
-        "lead_in_s": _F("lead_in_s", float, 2.0, 0.0, 60.0),
-        "nz_g": _F("entry_nz_g", float, 1.0, -0.5, 2.5),
-        "bank_deg": _F("entry_bank_deg", float, 0.0, -90.0, 90.0),
-        "pitch_deg": _F("entry_pitch_deg", float, 26.0, 0.0, 60.0),
-        "roll_nz_g": _F("entry_roll_nz_g", float, 1.0, 0.0, 2.5),
-        "roll_rate_deg_s": _F("entry_roll_rate_deg_s", float, 10.0, 1.0, 40.0),
-        "timeout_s": _F("entry_timeout_s", float, 30.0, 1.0, 120.0),
+        "mode": _F("entry_mode", str, _PILOT["entry_mode"], choices=ENTRY_MODES),
+        "lead_in_s": _F("lead_in_s", float, _PILOT["lead_in_s"], 0.0, 60.0),
+        "nz_g": _F("entry_nz_g", float, _PILOT["entry_nz_g"], -0.5, 2.5),
+        "bank_deg": _F("entry_bank_deg", float, _PILOT["entry_bank_deg"], -90.0, 90.0),
+        "pitch_deg": _F("entry_pitch_deg", float, _PILOT["entry_pitch_deg"], 0.0, 60.0),
+        "roll_nz_g": _F("entry_roll_nz_g", float, _PILOT["entry_roll_nz_g"], 0.0, 2.5),
+        "roll_rate_deg_s": _F(
+            "entry_roll_rate_deg_s", float, _PILOT["entry_roll_rate_deg_s"], 1.0, 40.0
+        ),
+        "timeout_s": _F("entry_timeout_s", float, _PILOT["entry_timeout_s"], 1.0, 120.0),
         "direct_theta_deg": _F("direct_theta_deg", float, 0.0, -60.0, 60.0),
         "direct_phi_deg": _F("direct_phi_deg", float, 0.0, -90.0, 90.0),
     },
     "recovery": {
-        "recognition_delay_s": _F("recognition_delay_s", float, 1.5, 0.0, 10.0),
-        "max_pull_g": _F("max_pull_g", float, 2.0, 1.2, 2.5),
-        "unload_g": _F("unload_g", float, 0.5, 0.0, 1.0),
-        "max_bank_nose_high_deg": _F("max_bank_nose_high_deg", float, 60.0, 0.0, 90.0),
-        "roll_rate_deg_s": _F("recovery_roll_rate_deg_s", float, 15.0, 1.0, 40.0),
-        "alpha_max_deg": _F("alpha_max_deg", float, 11.0, 2.0, 20.0),
+        "recognition_delay_s": _F(
+            "recognition_delay_s", float, _PILOT["recognition_delay_s"], 0.0, 10.0
+        ),
+        "max_pull_g": _F("max_pull_g", float, _PILOT["max_pull_g"], 1.2, 2.5),
+        "unload_g": _F("unload_g", float, _PILOT["unload_g"], 0.0, 1.0),
+        "max_bank_nose_high_deg": _F(
+            "max_bank_nose_high_deg", float, _PILOT["max_bank_nose_high_deg"], 0.0, 90.0
+        ),
+        "roll_rate_deg_s": _F(
+            "recovery_roll_rate_deg_s", float, _PILOT["recovery_roll_rate_deg_s"], 1.0, 40.0
+        ),
+        "alpha_max_deg": _F("alpha_max_deg", float, _PILOT["alpha_max_deg"], 2.0, 20.0),
         "target_speed_kcas": _F("target_speed_kcas", float, None, 150.0, 340.0),
     },
     "turbulence": {
@@ -160,22 +171,22 @@ class Scenario:
     altitude_ft: float = 12_000.0
     speed_kcas: float = 250.0
     heading_deg: float = 90.0
-    entry_mode: str = "fly-in"
-    lead_in_s: float = 2.0
-    entry_nz_g: float = 1.0
-    entry_bank_deg: float = 0.0
-    entry_pitch_deg: float = 26.0
-    entry_roll_nz_g: float = 1.0
-    entry_roll_rate_deg_s: float = 10.0
-    entry_timeout_s: float = 30.0
+    entry_mode: str = _PILOT["entry_mode"]
+    lead_in_s: float = _PILOT["lead_in_s"]
+    entry_nz_g: float = _PILOT["entry_nz_g"]
+    entry_bank_deg: float = _PILOT["entry_bank_deg"]
+    entry_pitch_deg: float = _PILOT["entry_pitch_deg"]
+    entry_roll_nz_g: float = _PILOT["entry_roll_nz_g"]
+    entry_roll_rate_deg_s: float = _PILOT["entry_roll_rate_deg_s"]
+    entry_timeout_s: float = _PILOT["entry_timeout_s"]
     direct_theta_deg: float = 0.0
     direct_phi_deg: float = 0.0
-    recognition_delay_s: float = 1.5
-    max_pull_g: float = 2.0
-    unload_g: float = 0.5
-    max_bank_nose_high_deg: float = 60.0
-    recovery_roll_rate_deg_s: float = 15.0
-    alpha_max_deg: float = 11.0
+    recognition_delay_s: float = _PILOT["recognition_delay_s"]
+    max_pull_g: float = _PILOT["max_pull_g"]
+    unload_g: float = _PILOT["unload_g"]
+    max_bank_nose_high_deg: float = _PILOT["max_bank_nose_high_deg"]
+    recovery_roll_rate_deg_s: float = _PILOT["recovery_roll_rate_deg_s"]
+    alpha_max_deg: float = _PILOT["alpha_max_deg"]
     target_speed_kcas: float | None = None
     turbulence_seed: int = 0
     turbulence_sigma_fps: float = 3.0

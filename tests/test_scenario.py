@@ -160,3 +160,22 @@ def test_cli_scenarios_lists_the_four(capsys):
     out = capsys.readouterr().out
     for name in FAA_SCENARIOS:
         assert name in out
+
+
+def test_pilot_defaults_have_one_source():
+    """TOML schema, Scenario and PilotConfig agree on every pilot default (one source)."""
+    from stewart_twin.aircraft.pilot import PilotConfig
+    from stewart_twin.scenario import SCHEMA, Scenario, flight_setup
+
+    pilot = {f.name: f.default for f in dataclasses.fields(PilotConfig)}
+    scen = {f.name: f.default for f in dataclasses.fields(Scenario)}
+    shared = 0
+    for keys in SCHEMA.values():
+        for field in keys.values():
+            if field.attr in pilot and field.default is not None:
+                assert field.default == pilot[field.attr] == scen[field.attr], field.attr
+                shared += 1
+    assert shared >= 12
+    # and a scenario left at its defaults hands the pilot exactly PilotConfig's defaults
+    cfg = flight_setup(Scenario(name="x", upset="nose_high", duration_s=30.0)).pilot
+    assert cfg == PilotConfig(upset="nose_high", target_speed_kcas=cfg.target_speed_kcas)

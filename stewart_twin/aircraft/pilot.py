@@ -148,7 +148,7 @@ class PilotConfig:
     lead_in_s: float = 2.0
     entry_nz_g: float = 1.0
     entry_bank_deg: float = 0.0
-    entry_pitch_deg: float = 28.0
+    entry_pitch_deg: float = 26.0
     entry_roll_nz_g: float = 1.0
     entry_roll_rate_deg_s: float = 10.0
     entry_timeout_s: float = 30.0
