@@ -97,9 +97,10 @@ def test_cost_not_above_causal_mpc_closed_loop(scenario) -> None:
     n = len(cues)
     ref_pts = ref[np.minimum(np.arange(1, n + 1), n - 1)]
     _, _, acc_opt = run_washout(opt, cues)
-    j_opt = trajectory_cost(w, DT, model_trajectory(acc_opt, DT), acc_opt, ref_pts)
+    wj = prm.jerk_weights()
+    j_opt = trajectory_cost(w, DT, model_trajectory(acc_opt, DT), acc_opt, ref_pts, wj)
     _, _, acc_mpc = run_washout(MPCWashout(prm, dt_s=DT), cues)
-    j_mpc = trajectory_cost(w, DT, model_trajectory(acc_mpc, DT), acc_mpc, ref_pts)
+    j_mpc = trajectory_cost(w, DT, model_trajectory(acc_mpc, DT), acc_mpc, ref_pts, wj)
     assert j_opt <= j_mpc
     # the offline solve's own cost (grid quadrature) agrees with the fine-grid evaluation
     assert abs(opt.result.cost - j_opt) / j_opt < 0.05
@@ -124,3 +125,20 @@ def test_settings_validation_and_registration() -> None:
     from stewart_twin import pipeline
 
     assert "optimal" in pipeline.WASHOUTS
+
+
+def test_trajectory_cost_jerk_term_is_the_mpc_rectangle_rule() -> None:
+    w = MPCParams().cost_weights()
+    wj = np.array([2.0, 0, 0, 0, 0, 0])
+    u = np.zeros((6, 6))
+    u[1:4, 0] = 1.0  # 0 -> 1 after one hold of h, held 3 h, back to 0
+    x = np.zeros((6, 24))
+    base = trajectory_cost(w, 0.05, x, u, np.zeros((6, 6)))
+    j = trajectory_cost(w, 0.05, x, u, np.zeros((6, 6)), wj) - base
+    assert j == pytest.approx(2.0 * (1.0 / 0.05 + 1.0 / 0.15), rel=1e-12)
+    # the same piecewise-constant input sampled 5x finer costs the same jerk
+    fine = np.repeat(u, 5, axis=0)
+    xf = np.zeros((30, 24))
+    basef = trajectory_cost(w, 0.01, xf, fine, np.zeros((30, 6)))
+    jf = trajectory_cost(w, 0.01, xf, fine, np.zeros((30, 6)), wj) - basef
+    assert jf == pytest.approx(2.0 * (1.0 / 0.05 + 1.0 / 0.15), rel=1e-12)

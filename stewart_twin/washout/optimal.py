@@ -14,7 +14,9 @@ Same model, same cost, same constraints as the MPC (imported, not copied):
   uniform grid of ``input_dt_s`` (default 0.05 s, the MPC's prediction step);
 * cost: the quadrature form documented in :mod:`stewart_twin.washout.qp`,
   ``J = sum_k h [(y_k - r_k)' Q (y_k - r_k) + p_k' W_p p_k + v_k' W_v v_k + u_k' R u_k]``
-  (+ terminal weights) with the weights of :meth:`MPCParams.cost_weights`, and as reference
+  (+ terminal weights) with the weights of :meth:`MPCParams.cost_weights`, plus the MPC's
+  jerk penalty ``sum w_jerk (u_k - u_{k-1})^2 / h`` (:meth:`MPCParams.jerk_weights`), and as
+  reference
   ``r`` the perceived aircraft motion of :func:`~stewart_twin.washout.mpc.perceived_reference`
   (computed at the washout rate, then sampled on the grid);
 * constraints at every grid point: Table 4 pose and rate boxes, Table 4 accelerations on the
@@ -22,7 +24,14 @@ Same model, same cost, same constraints as the MPC (imported, not copied):
   ``MPCParams.rod_margin_m``) linearised with the pose-rate Jacobian (eq 14) about the previous
   iterate. The first solve linearises about neutral; ``n_solves - 1`` re-linearisations about
   the last solution follow; the exact-IK rod lengths of the final trajectory are then checked
-  at the washout rate (:attr:`OptimalResult.rod_violation_m`).
+  at the washout rate (:attr:`OptimalResult.rod_violation_m`); with the rods, the MPC's leg
+  speed ``|J v| <= leg_vel_max_mps`` and leg acceleration ``|J u| <= leg_acc_max_mps2`` rows
+  (the MPC applies them over its first 0.5 s, here at every point).
+
+Not carried over, by design: the MPC's stopping envelope (a causal controller's guard against
+a future it cannot see; the whole future is planned here) and its yaw-frame inputs (surge and
+sway felt in the platform's yaw frame; here in the fixed frame, the same to first order in
+yaw, and Table 4 allows 26 deg, cos 26 deg = 0.90).
 
 Solver
 ------
@@ -297,7 +306,12 @@ class OptimalResult:
 
 
 def trajectory_cost(
-    weights: CostWeights, h_s: float, states: F64, inputs: F64, reference: F64
+    weights: CostWeights,
+    h_s: float,
+    states: F64,
+    inputs: F64,
+    reference: F64,
+    w_jerk: F64 | None = None,
 ) -> float:
     """The MPC's cost (quadrature form of :mod:`stewart_twin.washout.qp`) of a trajectory.
 
@@ -313,6 +327,12 @@ def trajectory_cost(
         Input held over each interval.
     reference : ndarray (N, 6)
         Perceived-reference deviation at points 1..N.
+    w_jerk : ndarray (6,), optional
+        ``MPCParams.jerk_weights()``: adds ``sum w (u_k - u_{k-1})^2 / tau_k`` over the input
+        changes, ``tau_k`` the time the previous input was held (from the start for the first
+        change, at least ``h_s``; ``u_{-1} = 0``):
+        the MPC's rectangle rule, independent of how finely a piecewise-constant input is
+        sampled.
 
     Returns
     -------
@@ -328,6 +348,12 @@ def trajectory_cost(
         + np.sum(inputs * inputs * weights.r)
     )
     j += float(np.sum(p[-1] ** 2 * weights.t_pos) + np.sum(v[-1] ** 2 * weights.t_vel))
+    if w_jerk is not None:
+        du = np.diff(np.vstack([np.zeros((1, inputs.shape[1])), inputs]), axis=0)
+        changes = np.flatnonzero(np.any(du != 0.0, axis=1))
+        held = np.diff(np.concatenate([[0], changes]))  # samples the previous input was held
+        tau = h_s * np.maximum(held, 1)
+        j += float(np.sum((du[changes] ** 2 * np.asarray(w_jerk)) / tau[:, None]))
     return float(j)
 
 
@@ -338,6 +364,20 @@ def _reference_on_grid(
     _, r = perceived_reference(cues, dt_s, ves)
     idx = np.minimum(np.arange(1, n + 1) * m, r.shape[0] - 1)
     return r[idx]
+
+
+def _zeros(r: int, c: int) -> sp.csc_matrix:
+    return sp.csc_matrix((r, c))
+
+
+def _jerk_hessian(w_jerk: F64, n: int, h: float) -> sp.csc_matrix:
+    """Hessian (``0.5 z' P z`` convention) of the MPC's jerk cost on a uniform input grid.
+
+    ``J = sum_k w (u_k - u_{k-1})^2 / h`` with ``u_{-1} = 0`` (the platform starts at rest), the
+    rectangle rule of ``integral w jerk^2 dt`` as in :func:`~stewart_twin.washout.qp.jerk_cost`.
+    """
+    d = sp.eye(n, format="csc") - sp.eye(n, k=-1, format="csc")
+    return sp.csc_matrix(sp.kron((2.0 / h) * (d.T @ d), sp.diags(np.asarray(w_jerk))))
 
 
 def solve_optimal(
@@ -400,7 +440,7 @@ def solve_optimal(
     p_x = sp.block_diag(blocks, format="csc") + sp.block_diag(
         [sp.csc_matrix((nx, nx))] * (n - 1) + [sp.csc_matrix(2.0 * term)], format="csc"
     )
-    p_u = sp.diags(np.tile(2.0 * h * w.r, n))
+    p_u = sp.diags(np.tile(2.0 * h * w.r, n)) + _jerk_hessian(prm.jerk_weights(limits), n, h)
     pmat = sp.block_diag([p_x, p_u], format="csc")
     cvec = np.concatenate([(-2.0 * h * (ref * w.q) @ cmat).ravel(), np.zeros(n_uv)])
     const = h * float(np.sum(ref * ref * w.q))
@@ -434,6 +474,25 @@ def solve_optimal(
             g_rod = sp.hstack([jx, sp.csc_matrix((6 * n, n_uv))])
             rows += [g_rod, -g_rod]
             rhs += [hi_rod - off, off - lo_rod]
+            # leg speed |J(pbar_k) v_k| and leg acceleration |J(pose at the move's start) u_k|,
+            # as the MPC's leg rows (there over its first 0.5 s, here at every point)
+            if prm.leg_vel_max_mps is not None:
+                jv = sp.block_diag(
+                    [
+                        sp.hstack([sp.csc_matrix((6, 6)), sp.csc_matrix(j), _zeros(6, nx - 12)])
+                        for j in jac
+                    ]
+                )
+                g_lv = sp.hstack([jv, sp.csc_matrix((6 * n, n_uv))])
+                rows += [g_lv, -g_lv]
+                rhs += [np.full(6 * n, prm.leg_vel_max_mps)] * 2
+            if prm.leg_acc_max_mps2 is not None:
+                jac0 = np.concatenate([pose_rate_jacobian(np.zeros((1, 6)), geometry), jac[:-1]])
+                g_la = sp.hstack(
+                    [sp.csc_matrix((6 * n, n_xv)), sp.block_diag([sp.csc_matrix(j) for j in jac0])]
+                )
+                rows += [g_la, -g_la]
+                rhs += [np.full(6 * n, prm.leg_acc_max_mps2)] * 2
         gmat = sp.vstack(rows, format="csc")
         hvec = np.concatenate(rhs)
         last = solve == (st.n_solves - 1) or not prm.rods
