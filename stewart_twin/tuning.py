@@ -37,8 +37,11 @@ literature defaults are injected as a population member (``x0``), so the result 
 least as good as the defaults. Infeasible candidates score ``PENALTY + 100 * excess_m`` (any
 feasible candidate beats any infeasible one). The bounds keep every channel alive: high-pass
 gains at least 0.3 (translations) / 0.5 (rotations), force scales at least 0.5, break
-frequencies at most 6 rad/s (translations) / 2 rad/s (rotations), so the tuner cannot "win" by
-switching a channel off; per-channel results are reported so any such trend is visible.
+frequencies at most 6 rad/s (translations) / 2 rad/s (rotations); and, because bounds on single
+parameters did not stop the first tuning from cutting roll, yaw and heave to 10-30 % of their
+default gain through break frequency and damping together, a candidate whose direct gain at
+1 rad/s falls below :data:`GAIN_FLOOR_FRACTION` of the defaults' in any channel is infeasible.
+Per-channel results are reported so any remaining trend is visible.
 """
 
 from __future__ import annotations
@@ -64,7 +67,12 @@ from stewart_twin.kinematics import GEOMETRY, leg_lengths
 from stewart_twin.limits import DOF_NAMES, TABLE4, WorkspaceLimits
 from stewart_twin.scoring import perceived_rest, score_from_rms
 from stewart_twin.vestibular import perceive
-from stewart_twin.washout.classical import ClassicalFilters, ClassicalParams, soft_limit
+from stewart_twin.washout.classical import (
+    ClassicalFilters,
+    ClassicalParams,
+    direct_gains,
+    soft_limit,
+)
 
 F64 = NDArray[np.float64]
 
@@ -82,6 +90,26 @@ the tuned classical clear of the safety layer, so the fast path predicts the loo
 
 PENALTY: float = 1.0e3
 """Objective of an infeasible candidate (plus 100 x its rod excess in m)."""
+
+GAIN_FLOOR_FRACTION: float = 0.5
+"""Each direct channel's gain at 1 rad/s (:func:`~stewart_twin.washout.classical.direct_gains`)
+must stay at least this fraction of the literature defaults' gain.
+
+Without it the tuner of the first session moved break frequencies and damping to their bounds
+and cut roll and yaw to 0.075 (defaults 0.25 / 0.30) and heave to 0.0024 (defaults 0.021) at
+1 rad/s: channels switched off while every gain stayed inside its bound. Half the default gain
+is our choice (no published OMCT fidelity boundary was found to cite); it keeps every channel
+cueing in the band the OMCT reads."""
+
+DEFAULT_GAINS_1RAD_S: F64 = direct_gains(ClassicalParams())
+"""Direct-channel gains of the literature defaults at 1 rad/s (surge ... yaw)."""
+
+
+def gain_deficit(p: ClassicalParams) -> float:
+    """Sum over the six channels of the relative shortfall below the gain floor (0 = none)."""
+    floor = GAIN_FLOOR_FRACTION * DEFAULT_GAINS_1RAD_S
+    return float(np.sum(np.maximum(0.0, floor - direct_gains(p)) / floor))
+
 
 HEAD_OFFSET_AIRCRAFT_M: F64 = np.array([0.0, 0.0, -1.0])
 """Pilot head in the platform frame, aircraft axes (m); equals the twin's default head site."""
@@ -423,12 +451,19 @@ def _init_worker(data: list[ScenarioData]) -> None:
 
 
 def objective(x: Sequence[float], data: Sequence[ScenarioData] | None = None) -> float:
-    """Mean fast-path score over the scenarios; ``PENALTY + 100 excess`` when infeasible."""
+    """Mean fast-path score over the scenarios; a penalty when infeasible.
+
+    Infeasible: a direct channel below the gain floor (:data:`GAIN_FLOOR_FRACTION`,
+    ``PENALTY + 100 * deficit``) or a rod excess (``PENALTY + 100 * excess_m``).
+    """
     scen = _WORKER_DATA if data is None else data
     try:
         p = params_from_vector(x)
     except ValueError:
         return 2.0 * PENALTY
+    deficit = gain_deficit(p)
+    if deficit > 0.0:
+        return PENALTY + 100.0 * deficit
     filt = ClassicalFilters.build(p, scen[0].dt_s)
     evs = [evaluate(p, d, filters=filt if d.dt_s == scen[0].dt_s else None) for d in scen]
     excess = max(e.rod_excess_m for e in evs)
@@ -737,6 +772,11 @@ def main(args: argparse.Namespace) -> int:
         "objective": "mean over the FAA scenarios of the fast-path score; zero rod violations "
         f"(exact IK, margin {ROD_MARGIN_M} m)",
         "bounds": {k: list(v) for k, v in TUNED_BOUNDS.items()},
+        "gain_floor_fraction": GAIN_FLOOR_FRACTION,
+        "direct_gains_1rad_s": {
+            "defaults": dict(zip(DOF_NAMES, DEFAULT_GAINS_1RAD_S.tolist(), strict=True)),
+            "tuned": dict(zip(DOF_NAMES, direct_gains(res.params).tolist(), strict=True)),
+        },
         "fast_path": {
             d.name: {
                 "default_score": e0.score,

@@ -12,12 +12,15 @@ from stewart_twin.cues import AircraftCues
 from stewart_twin.frames import GRAVITY_MPS2
 from stewart_twin.kinematics import GEOMETRY
 from stewart_twin.tuning import (
+    DEFAULT_GAINS_1RAD_S,
+    GAIN_FLOOR_FRACTION,
     PENALTY,
     TUNED_BOUNDS,
     TUNED_PATH,
     ScenarioData,
     classical_commands,
     evaluate,
+    gain_deficit,
     head_motion,
     load_tuned_params,
     objective,
@@ -26,7 +29,7 @@ from stewart_twin.tuning import (
     vector_from_params,
 )
 from stewart_twin.washout.base import CueSample
-from stewart_twin.washout.classical import ClassicalParams, ClassicalWashout
+from stewart_twin.washout.classical import ClassicalParams, ClassicalWashout, direct_gains
 
 DT = 0.01
 G = GRAVITY_MPS2
@@ -136,6 +139,43 @@ def test_bounds_keep_channels_alive_and_contain_defaults() -> None:
     assert params_from_vector(x) == ClassicalParams()  # the defaults lie inside the bounds
 
 
+def test_direct_gains_match_the_closed_form_filters() -> None:
+    p = dataclasses.replace(
+        ClassicalParams(),
+        hp_trans_gain_y=0.7,
+        hp_trans_zeta_y=0.8,
+        hp_trans_omega_y_rad_s=3.0,
+        hp_trans_omega_m_y_rad_s=0.4,
+        f_scale_y=0.9,
+        hp_rot_gain_yaw=0.8,
+        hp_rot_zeta_yaw=1.3,
+        hp_rot_omega_yaw_rad_s=1.7,
+    )
+    for w in (0.3, 1.0, 4.0):
+        s = 1j * w
+        sway = 0.9 * 0.7 * s**3 / ((s**2 + 2 * 0.8 * 3.0 * s + 9.0) * (s + 0.4))
+        yaw = 0.8 * s**2 / (s**2 + 2 * 1.3 * 1.7 * s + 1.7**2)
+        g = direct_gains(p, w)
+        assert g[1] == pytest.approx(abs(sway), rel=1e-12)
+        assert g[5] == pytest.approx(abs(yaw), rel=1e-12)
+    # literature defaults: roll k = 0.5, zeta = 1, w = 1 -> 0.5 / |2j| at 1 rad/s
+    assert DEFAULT_GAINS_1RAD_S[3] == pytest.approx(0.25, rel=1e-12)
+
+
+def test_objective_rejects_a_channel_switched_off_by_its_break_frequency() -> None:
+    # every parameter inside its bound, yet roll is cut to 0.075 at 1 rad/s (first tuning)
+    data = [ScenarioData.from_cues(synthetic_cues(duration_s=4.0), DT)]
+    off = dataclasses.replace(
+        ClassicalParams(), hp_rot_gain_roll=0.5, hp_rot_zeta_roll=1.5, hp_rot_omega_roll_rad_s=2.0
+    )
+    x = vector_from_params(off)
+    assert params_from_vector(x) == off  # inside every single-parameter bound
+    assert direct_gains(off)[3] < GAIN_FLOOR_FRACTION * DEFAULT_GAINS_1RAD_S[3]
+    assert gain_deficit(off) > 0.0
+    assert objective(x, data) >= PENALTY
+    assert gain_deficit(ClassicalParams()) == 0.0
+
+
 def test_tuner_is_seeded_and_worker_independent() -> None:
     data = [ScenarioData.from_cues(synthetic_cues(duration_s=4.0), DT)]
     a = tune(data, seed=3, popsize=1, maxiter=2, workers=1)
@@ -152,6 +192,9 @@ def test_shipped_parameter_set_loads_within_bounds() -> None:
         assert lo <= getattr(p, name) <= hi, name
     doc = json.loads(TUNED_PATH.read_text())
     assert doc["settings"]["seed"] == 8
+    # no channel switched off: every direct gain at 1 rad/s above the floor
+    assert gain_deficit(p) == 0.0
+    assert np.all(direct_gains(p) >= GAIN_FLOOR_FRACTION * DEFAULT_GAINS_1RAD_S)
 
 
 def test_tuned_beats_defaults_on_every_faa_scenario_fast_path() -> None:

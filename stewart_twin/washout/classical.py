@@ -309,6 +309,35 @@ def tilt_filter(zeta: float, omega_rad_s: float) -> StateSpace:
     return StateSpace(a, b, np.eye(2), np.zeros((2, 1)))
 
 
+def direct_gains(p: ClassicalParams, omega_rad_s: float = 1.0) -> F64:
+    """Gain of each direct high-pass channel at ``omega_rad_s``, before any limiter (6,).
+
+    Surge / sway / heave: ``f_scale * |eq 5(j w)|`` (platform acceleration per aircraft specific
+    force, both m/s^2); roll / pitch / yaw: ``omega_scale * |eq 6(j w)|`` (rad/s per rad/s).
+    The OMCT direct tests (:mod:`stewart_twin.omct`) measure this gain on the whole chain; this
+    is the filter part alone, cheap enough for a tuner's constraint. 1 rad/s is where the OMCT
+    literature reads "gain and phase" of a motion system.
+    """
+    w = float(omega_rad_s)
+    out = np.empty(6)
+    for i, ax in enumerate("xyz"):
+        ss = translational_filter(
+            getattr(p, f"hp_trans_gain_{ax}"),
+            getattr(p, f"hp_trans_zeta_{ax}"),
+            getattr(p, f"hp_trans_omega_{ax}_rad_s"),
+            getattr(p, f"hp_trans_omega_m_{ax}_rad_s"),
+        )
+        out[i] = p.f_scale[i] * abs(ss.freqresp(w)[0, 2, 0])
+    for i, ax in enumerate(("roll", "pitch", "yaw")):
+        ss = rotational_filter(
+            getattr(p, f"hp_rot_gain_{ax}"),
+            getattr(p, f"hp_rot_zeta_{ax}"),
+            getattr(p, f"hp_rot_omega_{ax}_rad_s"),
+        )
+        out[3 + i] = p.omega_scale[i] * abs(ss.freqresp(w)[0, 1, 0])
+    return out
+
+
 @dataclass(frozen=True)
 class ClassicalFilters:
     """The linear filters of one parameter set, continuous and ZOH-discretised.
