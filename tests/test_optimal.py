@@ -17,6 +17,7 @@ from stewart_twin.washout.optimal import (
     OptimalWashout,
     linear_score,
     model_trajectory,
+    score_bound,
     solve_qp_ipm,
     trajectory_cost,
 )
@@ -142,3 +143,22 @@ def test_trajectory_cost_jerk_term_is_the_mpc_rectangle_rule() -> None:
     basef = trajectory_cost(w, 0.01, xf, fine, np.zeros((30, 6)))
     jf = trajectory_cost(w, 0.01, xf, fine, np.zeros((30, 6)), wj) - basef
     assert jf == pytest.approx(2.0 * (1.0 / 0.05 + 1.0 / 0.15), rel=1e-12)
+
+
+def test_score_bound_is_below_every_washout_in_the_linear_model(scenario) -> None:
+    cues, opt = scenario
+    b = score_bound(cues, dt_s=DT, iterations=2)
+    s_opt, _ = linear_score(cues, *run_washout(opt, cues), DT)
+    s_mpc, _ = linear_score(cues, *run_washout(MPCWashout(dt_s=DT), cues), DT)
+    s_cls, _ = linear_score(
+        cues, *classical_commands(ClassicalParams(), cues.f_mps2, cues.omega_rad_s, DT), DT
+    )
+    assert b.score <= s_opt <= s_mpc and b.score <= s_cls
+    assert b.score == min(b.history) and len(b.history) == 3
+    # it is a real trajectory within every limit, and replays as such
+    r = b.result
+    assert r.rod_violation_m == 0.0 and r.box_violation <= 1e-7
+    pose, _, _ = run_washout(OptimalWashout(cues, dt_s=DT, result=r), cues)
+    assert np.array_equal(pose, r.pose)
+    with pytest.raises(ValueError, match="iterations"):
+        score_bound(cues, iterations=-1)

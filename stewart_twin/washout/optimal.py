@@ -54,6 +54,7 @@ replayed pose, rate and acceleration are the model's own trajectory, not an inte
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -613,6 +614,98 @@ def model_trajectory(inputs: F64, dt_s: float) -> F64:
     return out
 
 
+@dataclass(frozen=True)
+class ScoreBound:
+    """The lowest score of any washout on one scenario, in the linear model (:func:`score_bound`).
+
+    Attributes
+    ----------
+    score : float
+        Best linear-model score found (:func:`linear_score` of the replayed trajectory).
+    terms : ndarray (6,)
+        Its per-channel terms (surge ... yaw).
+    result : OptimalResult
+        The trajectory that reaches it (replay it with ``OptimalWashout(cues, result=...)``).
+    q : tuple of float
+        The perceived-error weights (``MPCParams.q`` units) of that solve.
+    history : tuple of float
+        Score after each re-weighting.
+    """
+
+    score: float
+    terms: F64
+    result: OptimalResult
+    q: tuple[float, ...]
+    history: tuple[float, ...]
+
+
+def score_bound(
+    cues: AircraftCues,
+    params: MPCParams | None = None,
+    dt_s: float = 0.01,
+    iterations: int = 6,
+    settings: OptimalSettings | None = None,
+) -> ScoreBound:
+    """Minimise the *score* itself over the whole scenario, future known, MPC constraints.
+
+    The score is a weighted sum of per-channel RMS errors, ``sum_i rms_i / (6 s_i)``: a sum of
+    norms of the (linear) error trajectories, so convex in the trajectory. It is minimised by
+    iteratively re-weighted least squares on :func:`solve_optimal`: each pass weights channel
+    ``i``'s squared error by ``1 / (s_i rms_i)`` of the previous pass (the score's own slope),
+    with the MPC's washout, effort and jerk weights shrunk to 1 % so they barely bias it. The
+    constraints are the MPC's (Table 4, rods, leg speed and acceleration), on the 0.05 s grid of
+    :class:`OptimalSettings`. Whatever a washout does, causal or not, in this linear model and
+    on this grid it cannot score below the minimum; the returned value is an upper estimate of
+    that minimum (IRLS stops after ``iterations`` passes; the best pass is returned).
+
+    Parameters
+    ----------
+    cues : AircraftCues
+    params : MPCParams, optional
+        Constraints and starting weights (default: the MPC's).
+    dt_s : float
+        Washout period of the replay (s).
+    iterations : int
+        Re-weighting passes after the first solve (>= 0).
+    settings : OptimalSettings, optional
+
+    Returns
+    -------
+    ScoreBound
+    """
+    from stewart_twin.scoring import perceived_rest
+    from stewart_twin.vestibular import TABLE1, perceive
+
+    if iterations < 0:
+        raise ValueError(f"iterations must be >= 0, got {iterations}")
+    prm = params or MPCParams()
+    shrink = 0.01
+    prm = dataclasses.replace(
+        prm,
+        r=tuple(shrink * x for x in prm.r),
+        w_pos=tuple(shrink * x for x in prm.w_pos),
+        w_vel=tuple(shrink * x for x in prm.w_vel),
+        w_jerk=tuple(shrink * x for x in prm.w_jerk),
+    )
+    ref = perceive(cues.f_mps2, cues.omega_rad_s, dt_s).all6
+    thr = TABLE1.all6
+    scale = np.maximum(np.sqrt(np.mean((ref - perceived_rest()) ** 2, axis=0)), thr)
+    q_sum = float(np.sum(prm.q))
+    best: ScoreBound | None = None
+    history: list[float] = []
+    for _ in range(iterations + 1):
+        res = solve_optimal(cues, prm, dt_s, settings)
+        sc, terms = linear_score(cues, res.pose, res.vel, res.acc, dt_s)
+        history.append(sc)
+        if best is None or sc < best.score:
+            best = ScoreBound(sc, terms, res, prm.q, ())
+        # the score's slope in each channel's squared error, in MPCParams.q units (thresholds)
+        q = thr**2 / (scale**2 * np.maximum(terms, 1e-3))
+        prm = dataclasses.replace(prm, q=tuple(float(x) for x in q * (q_sum / np.sum(q))))
+    assert best is not None
+    return dataclasses.replace(best, history=tuple(history))
+
+
 # --------------------------------------------------------------------------------------------
 # Washout protocol: replay
 # --------------------------------------------------------------------------------------------
@@ -628,6 +721,8 @@ class OptimalWashout:
     dt_s : float
         Washout period (s).
     settings : OptimalSettings, optional
+    result : OptimalResult, optional
+        A trajectory solved before (e.g. :attr:`ScoreBound.result`) to replay instead.
     """
 
     def __init__(
@@ -636,9 +731,10 @@ class OptimalWashout:
         params: MPCParams | None = None,
         dt_s: float = 0.01,
         settings: OptimalSettings | None = None,
+        result: OptimalResult | None = None,
     ) -> None:
         self.dt_s = float(dt_s)
-        self.result = solve_optimal(cues, params, self.dt_s, settings)
+        self.result = result if result is not None else solve_optimal(cues, params, dt_s, settings)
         self._k = 0
         self.stats = {
             "solve_times_s": [self.result.wall_s],
