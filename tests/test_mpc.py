@@ -347,14 +347,26 @@ def test_forced_failures_keep_loop_running_and_in_limits() -> None:
 
 def test_overrun_counts_and_falls_back() -> None:
     class Slow(FlakyBackend):
+        """Every third solve is late; counts the late ones that would otherwise be accepted."""
+
+        def reset(self) -> None:
+            super().reset()
+            self.slow, self.warm = 0, True  # the warm-up solve after reset is not timed
+
         def solve(self, *args, **kw) -> QPResult:
             res = super().solve(*args, **kw)
-            return dataclasses.replace(res, solve_time_s=1.0 if self.calls % 3 == 0 else 0.0)
+            late = self.calls % 3 == 0 and not self.warm
+            self.warm = False
+            self.slow += late and res.status == "optimal"  # a failure is counted as such
+            return dataclasses.replace(res, solve_time_s=1.0 if late else 0.0)
 
-    mpc = MPCWashout(MPCParams(time_budget_s=0.005), backend=Slow(set()))
+    backend = Slow(set())
+    mpc = MPCWashout(MPCParams(time_budget_s=0.005), backend=backend)
     run(mpc, violent_cue, 90)
-    assert mpc.stats.fallbacks["overrun"] == 30
-    assert mpc.stats.fallbacks["shifted"] + mpc.stats.fallbacks["brake"] == 30
+    fb = mpc.stats.fallbacks
+    assert backend.slow >= 25
+    assert fb["overrun"] == backend.slow
+    assert fb["shifted"] + fb["brake"] == fb["overrun"] + fb["infeasible"] + fb["failed"]
 
 
 def test_bad_input_is_counted_not_raised() -> None:

@@ -254,7 +254,7 @@ class MPCParams:
     move_growth: float = 1.6
     n_fine: int = 2
     constraint_stride: int = 3
-    q: tuple[float, ...] = (1.5, 6.0, 0.04, 0.5, 1.0, 2.0)
+    q: tuple[float, ...] = (3.0, 24.0, 0.01, 0.5, 0.5, 4.0)
     r: tuple[float, ...] = (0.01, 0.01, 0.01, 0.01, 0.01, 0.01)
     w_pos: tuple[float, ...] = (0.5, 0.5, 0.5, 0.01, 0.01, 1.0)
     w_vel: tuple[float, ...] = (0.2, 0.2, 0.2, 0.2, 0.2, 0.2)

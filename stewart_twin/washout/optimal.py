@@ -28,10 +28,14 @@ Same model, same cost, same constraints as the MPC (imported, not copied):
   speed ``|J v| <= leg_vel_max_mps`` and leg acceleration ``|J u| <= leg_acc_max_mps2`` rows
   (the MPC applies them over its first 0.5 s, here at every point).
 
-Not carried over, by design: the MPC's stopping envelope (a causal controller's guard against
-a future it cannot see; the whole future is planned here) and its yaw-frame inputs (surge and
-sway felt in the platform's yaw frame; here in the fixed frame, the same to first order in
-yaw, and Table 4 allows 26 deg, cos 26 deg = 0.90).
+and, from the second solve on, the MPC's stopping envelope ``l + ldot |ldot_bar| / (2 a)``
+within the rod band (``a = rod_brake_acc_mps2``, ``ldot_bar`` of the previous iterate): without
+it the plan met the rod margin at up to 0.95 m/s and the safety layer, which keeps room to brake
+every leg, braked the replay (bank_nose_high: 47 steps, score 0.86 instead of ~0.55).
+
+Not carried over: the MPC's yaw-frame inputs (surge and sway felt in the platform's yaw frame;
+here in the fixed frame, the same to first order in yaw, and Table 4 allows 26 deg,
+cos 26 deg = 0.90).
 
 Solver
 ------
@@ -227,7 +231,10 @@ class OptimalSettings:
         period. Default 0.05 s (the MPC's prediction step).
     n_solves : int
         Number of QP solves: the first linearises the rods about neutral, each further one
-        about the previous solution. Default 3.
+        about the previous solution. Default 5: with 3, bank_nose_high's plan still missed its
+        0.04 m rod margin by 11 mm in the exact IK (the linearisation had not settled) and the
+        safety layer braked the replay (score 0.87); with 5 the margin holds (0.0398 m) and it
+        scores 0.53.
     tol : float
         Interior-point tolerance of the last solve (earlier ones use ``sqrt(tol)``-ish 1e-6).
     max_iter : int
@@ -235,7 +242,7 @@ class OptimalSettings:
     """
 
     input_dt_s: float = 0.05
-    n_solves: int = 3
+    n_solves: int = 5
     tol: float = 1e-9
     max_iter: int = 100
 
@@ -460,6 +467,7 @@ def solve_optimal(
     lo_rod = geometry.rod_min_m + prm.rod_margin_m if prm.rods else None
     hi_rod = geometry.rod_max_m - prm.rod_margin_m if prm.rods else None
     pbar = np.zeros((n, 6))
+    vbar = np.zeros((n, 6))
     iters: list[int] = []
     z = np.zeros(n_xv + n_uv)
     for solve in range(st.n_solves if prm.rods else 1):
@@ -475,6 +483,22 @@ def solve_optimal(
             g_rod = sp.hstack([jx, sp.csc_matrix((6 * n, n_uv))])
             rows += [g_rod, -g_rod]
             rhs += [hi_rod - off, off - lo_rod]
+            if prm.rod_brake_acc_mps2 is not None and solve > 0:
+                # the MPC's stopping envelope: l + ldot |ldot_bar| / (2 a) inside the band, so
+                # every leg can still brake at rod_brake_acc before the margin (as the safety
+                # layer assumes); |ldot_bar| from the previous iterate
+                c_env = np.abs(np.einsum("kij,kj->ki", jac, vbar)) / (2.0 * prm.rod_brake_acc_mps2)
+                je = sp.block_diag(
+                    [
+                        sp.hstack(
+                            [sp.csc_matrix(j), sp.csc_matrix(ck[:, None] * j), _zeros(6, nx - 12)]
+                        )
+                        for j, ck in zip(jac, c_env, strict=True)
+                    ]
+                )
+                g_env = sp.hstack([je, sp.csc_matrix((6 * n, n_uv))])
+                rows += [g_env, -g_env]
+                rhs += [hi_rod - off, off - lo_rod]
             # leg speed |J(pbar_k) v_k| and leg acceleration |J(pose at the move's start) u_k|,
             # as the MPC's leg rows (there over its first 0.5 s, here at every point)
             if prm.leg_vel_max_mps is not None:
@@ -515,6 +539,7 @@ def solve_optimal(
             )
         z = res.x
         pbar = z[:n_xv].reshape(n, nx)[:, POS].copy()
+        vbar = z[:n_xv].reshape(n, nx)[:, VEL].copy()
     xs = np.vstack([np.zeros((1, nx)), z[:n_xv].reshape(n, nx)])
     us = z[n_xv:].reshape(n, nu)
     cost = float(0.5 * z @ (pmat @ z) + cvec @ z + const)
