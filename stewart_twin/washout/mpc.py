@@ -123,33 +123,26 @@ class MPCParams:
         took the step's thread-CPU p99 from ~1.25 to ~1.05 ms (measured on this machine).
     q : 6 floats
         Perceived-error weights, errors counted in Table 1 thresholds. Default
-        (1.5, 6, 0.04, 0.5, 1, 2). Reason: the project score is the mean over channels of
+        (3, 24, 0.01, 0.5, 0.5, 4). Reason: the project score is the mean over channels of
         ``RMS(error_i) / scale_i`` with ``scale_i = max(RMS of the cue_i, threshold_i)``, while the
         QP minimises ``sum q_i error_i^2``; the weight that makes the QP's marginal trade-offs
         those of the score is ``q_i ~ threshold_i^2 / (scale_i RMS(error_i))`` (the slope of
         ``RMS / scale`` in the squared error). A causal controller does not know the run's
-        RMS, so the weights use typical FAA-upset levels (measured on the four scenarios:
-        perceived reference RMS, and the errors of the optimal bound):
+        RMS, so the weights use typical FAA-upset levels: surge cues of 2-5 thresholds, sway
+        quiet or near threshold (any false sway cue counts in thresholds: large weight), heave
+        sustained 2 g pulls no washout renders (tiny weight, so it does not claim the shared rod
+        stroke), roll and pitch rates that mostly cannot be rendered either, yaw quiet.
 
-        * surge: cue ~0.3-0.8 m/s^2 (2-5 thresholds), error ~0.1-0.3 of it -> ~1; 1.5 because
-          surge is what pitch tilt spends (raising it 1 -> 1.5 moved the surge terms 0.32 ->
-          0.22 on nose_low, 0.53 -> 0.41 on bank_nose_low, pitch terms up by <= 0.05);
-        * sway: quiet (wings level, 0.04 m/s^2) or near threshold (bank, 0.2 m/s^2), so any
-          false cue counts in thresholds and the error is small -> large, 4-6 (4 -> 6: bank
-          sway 0.29 -> 0.23 and 0.38 -> 0.33);
-        * heave: sustained 2 g pulls (RMS 1.7-2.6 m/s^2, ~8 thresholds) that no washout
-          renders (error ~ cue) -> ``(0.28 / 2.2)^2`` ~ 0.04, so it does not claim the shared
-          rod stroke;
-        * roll: quiet (wings level) or ~0.28 rad/s (bank) that mostly cannot be rendered
-          (error ~0.9 of it) -> 0.5, between the threshold weight 1 (wings level) and ~0.06
-          (bank);
-        * pitch: ~0.1 rad/s (2 thresholds), error ~0.7-0.9 of it -> 1;
-        * yaw: quiet, or ~0.1 rad/s with error ~0.3 of it -> 2.
-
-        Measured (linear model + exact head kinematics, four FAA scenarios, other defaults as
-        now): (1, 1, 0.1, 1, 1, 1) 0.423 / 0.377 / 0.763 / 0.673 (before the yaw frame),
-        (1, 4, 0.04, 0.5, 1, 2) 0.400 / 0.346 / 0.690 / 0.619, these 0.394 / 0.346 / 0.666 /
-        0.612. The optimal bound's bank sway was 0.9-1.1 with the first set, 0.15-0.24 now.
+        The hand-set weights of that reasoning, (1.5, 6, 0.04, 0.5, 1, 2), scored 0.399 /
+        0.349 / 0.671 / 0.612 on the four FAA scenarios in the MuJoCo loop. A coordinate search
+        (``tools/tune_mpc_weights.py``: each weight x2 or x0.5, mean score ratio to
+        ``classical-tuned``, the classical baseline's own tuning scenarios) moved weight from
+        heave and pitch to surge, sway and yaw: these score 0.392 / 0.332 / 0.643 / 0.607.
+        Further along the same path, (6, 192, 0.005, 0.5, 1, 16) scored 0.391 / 0.325 /
+        0.641 / 0.575 but is not the default: on the violent multi-axis cue of the tests it
+        drove the platform into states where 20 QPs were infeasible, and the shifted-plan
+        fallback of those steps tripped the safety layer into ~550 steps of rod braking
+        (``test_safety_layer_does_not_need_to_brake_the_mpc``); these weights are clean there.
     r : 6 floats
         Acceleration effort. Small (0.01): effort is not a cue; it regularises the QP and
         discourages bang-bang inputs the linear model would forgive but the actuators would not.
