@@ -115,6 +115,9 @@ class FaultyBackend:
             return qp_mod.QPResult(np.full(n, 1e12), "optimal", 3, 1e-4)
         if kind == "overrun":
             res = self.inner.solve(h, f, *args, **kwargs)
+            if res.status != "optimal":  # the real solve failed: the MPC counts that first
+                self.injected[kind] -= 1
+                self.injected["overrun_on_failed"] = self.injected.get("overrun_on_failed", 0) + 1
             return replace(res, solve_time_s=10.0)
         raise AssertionError(kind)
 
@@ -144,7 +147,7 @@ def test_mpc_solver_faults_in_the_full_loop_are_contained_and_counted(twin) -> N
     assert by["failed"] >= inj["failed"] + inj["nan"]
     assert by["infeasible"] >= inj["infeasible"]
     assert by["error"] == inj["raise"]
-    assert by["overrun"] == inj["overrun"]
+    assert by["overrun"] == inj["overrun"] >= 30  # late solves that were otherwise accepted
     causes = sum(by[k] for k in ("failed", "infeasible", "overrun", "error"))
     # every failed step took exactly one action, and the long overrun ended in braking
     assert solver["fallbacks"] == by["shifted"] + by["brake"] == causes
