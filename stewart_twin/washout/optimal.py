@@ -28,10 +28,11 @@ Same model, same cost, same constraints as the MPC (imported, not copied):
   speed ``|J v| <= leg_vel_max_mps`` and leg acceleration ``|J u| <= leg_acc_max_mps2`` rows
   (the MPC applies them over its first 0.5 s, here at every point).
 
-and, from the second solve on, the MPC's stopping envelope ``l + ldot |ldot_bar| / (2 a)``
-within the rod band (``a = rod_brake_acc_mps2``, ``ldot_bar`` of the previous iterate): without
-it the plan met the rod margin at up to 0.95 m/s and the safety layer, which keeps room to brake
-every leg, braked the replay (bank_nose_high: 47 steps, score 0.86 instead of ~0.55).
+From the second solve on, the MPC's stopping envelope ``l + ldot |ldot_bar| / (2 a)`` within
+the rod band is added too (``a = rod_brake_acc_mps2``, ``ldot_bar`` of the previous iterate):
+the safety layer assumes every leg can still brake at that rate before the margin. (What cured
+the one replay the safety layer braked, bank_nose_high with 46-47 brake steps and score 0.87,
+was the fifth relinearisation, see :class:`OptimalSettings`; the envelope alone did not.)
 
 Not carried over: the MPC's yaw-frame inputs (surge and sway felt in the platform's yaw frame;
 here in the fixed frame, the same to first order in yaw, and Table 4 allows 26 deg,
