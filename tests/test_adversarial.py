@@ -29,6 +29,7 @@ from stewart_twin.cues import AircraftCues
 from stewart_twin.frames import GRAVITY_MPS2
 from stewart_twin.kinematics import GEOMETRY
 from stewart_twin.washout.base import PoseCommand
+from tests.cue_strategies import F_MAX_MPS2, W_MAX_RAD_S, cue_segments
 
 twin_mod = pytest.importorskip("stewart_twin.twin")
 mpc_mod = pytest.importorskip("stewart_twin.washout.mpc")
@@ -36,8 +37,8 @@ qp_mod = pytest.importorskip("stewart_twin.washout.qp")
 
 DT = 0.01
 G = GRAVITY_MPS2
-F_MAX = 10.0 * G
-W_MAX = math.radians(400.0)
+F_MAX = F_MAX_MPS2
+W_MAX = W_MAX_RAD_S
 SLEW = 1.0  # the safety layer's leg speed limit (m/s), equal to the twin's slew limit
 
 
@@ -223,28 +224,9 @@ def test_sabotaged_washout_is_contained_by_the_pipeline(twin, name: str) -> None
 # ------------------------------------------------------------------------------ random cues
 
 
-def _vec(lo: float, hi: float):
-    return st.lists(st.floats(lo, hi), min_size=3, max_size=3)
-
-
 def _segment():
-    step = st.tuples(
-        st.just("step"), st.tuples(_vec(-3 * G, 3 * G), _vec(-2.0, 2.0)), st.integers(5, 100)
-    )
-    spike = st.tuples(
-        st.just("spike"),
-        st.tuples(
-            st.lists(st.sampled_from([-F_MAX + G, F_MAX - G, 0.0]), min_size=3, max_size=3),
-            st.lists(st.sampled_from([-W_MAX, W_MAX, 0.0]), min_size=3, max_size=3),
-        ),
-        st.integers(1, 3),
-    )
-    sine = st.tuples(
-        st.just("sine"),
-        st.tuples(st.floats(0.01, 20.0), _vec(-2 * G, 2 * G), _vec(-1.7, 1.7)),
-        st.integers(10, 150),
-    )
-    return st.one_of(step, spike, sine)
+    # spikes stop 1 g short of the 10 g screening, so the batch cues stay valid
+    return cue_segments(F_MAX - G, step_max_n=100, sine_max_n=150)
 
 
 def segment_cues(segments, hold_s: float = 0.0, name: str = "random") -> AircraftCues:

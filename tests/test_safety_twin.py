@@ -20,6 +20,7 @@ from stewart_twin.kinematics import GEOMETRY
 from stewart_twin.limits import TABLE4
 from stewart_twin.safety import SafetyLayer, SafetyParams
 from stewart_twin.washout.base import CueSample, PoseCommand
+from tests.cue_strategies import F_MAX_MPS2, cue_segments
 
 twin_mod = pytest.importorskip("stewart_twin.twin")
 classical_mod = pytest.importorskip("stewart_twin.washout.classical")
@@ -27,8 +28,7 @@ mpc_mod = pytest.importorskip("stewart_twin.washout.mpc")
 
 DT = 0.01
 G = GRAVITY_MPS2
-F_MAX = 10.0 * G
-W_MAX = math.radians(400.0)
+F_MAX = F_MAX_MPS2
 SAT_FRACTION = 0.999  # as stewart_twin.pipeline.SATURATION_FRACTION
 SAT_MAX_SHARE = 0.02  # tolerated share of saturated samples under attack
 WASHOUTS = {
@@ -96,31 +96,8 @@ def check(rec, layer: SafetyLayer, twin=None) -> None:
 # ------------------------------------------------------------------------------ cue strategies
 
 
-def _vec(lo, hi):
-    return st.lists(st.floats(lo, hi), min_size=3, max_size=3)
-
-
 def _segments():
-    step = st.tuples(
-        st.just("step"), st.tuples(_vec(-3 * G, 3 * G), _vec(-2.0, 2.0)), st.integers(5, 150)
-    )
-    spike = st.tuples(
-        st.just("spike"),
-        st.tuples(
-            st.lists(st.sampled_from([-F_MAX, F_MAX, 0.0]), min_size=3, max_size=3),
-            st.lists(st.sampled_from([-W_MAX, W_MAX, 0.0]), min_size=3, max_size=3),
-        ),
-        st.integers(1, 3),
-    )
-    sine = st.tuples(
-        st.just("sine"),
-        st.tuples(st.floats(0.01, 20.0), _vec(-2 * G, 2 * G), _vec(-1.7, 1.7)),
-        st.integers(10, 200),
-    )
-    bad = st.tuples(
-        st.just("bad"), st.sampled_from(["nan", "inf", "back", "huge"]), st.integers(1, 30)
-    )
-    return st.one_of(step, spike, sine, bad)
+    return cue_segments(F_MAX, step_max_n=150, sine_max_n=200, bad=True)
 
 
 def expand(segments, hold_s: float = 0.0):
