@@ -375,8 +375,19 @@ def _reference_on_grid(
     return r[idx]
 
 
-def _zeros(r: int, c: int) -> sp.csc_matrix:
-    return sp.csc_matrix((r, c))
+def _point_rows(pos: F64 | None, vel: F64 | None, nx: int, n_uv: int) -> sp.csc_matrix:
+    """Rows ``pos_k p_k + vel_k v_k`` at every grid point ``k``, zero on the inputs.
+
+    ``pos``, ``vel``: (n, 6, 6) blocks on the pose and pose-rate states of ``x_k`` (None: 0).
+    """
+    n = (pos if pos is not None else vel).shape[0]
+    zero = np.zeros((n, 6, 6))
+    p, v = (zero if pos is None else pos), (zero if vel is None else vel)
+    blocks = [
+        sp.hstack([sp.csc_matrix(a), sp.csc_matrix(b), sp.csc_matrix((6, nx - 12))])
+        for a, b in zip(p, v, strict=True)
+    ]
+    return sp.hstack([sp.block_diag(blocks), sp.csc_matrix((6 * n, n_uv))], format="csc")
 
 
 def _jerk_hessian(w_jerk: F64, n: int, h: float) -> sp.csc_matrix:
@@ -478,10 +489,7 @@ def solve_optimal(
             jac = pose_rate_jacobian(pbar, geometry)  # (n, 6, 6)
             lbar = leg_lengths(pbar, geometry)
             off = (lbar - np.einsum("kij,kj->ki", jac, pbar)).ravel()
-            jx = sp.block_diag(
-                [sp.hstack([sp.csc_matrix(j), sp.csc_matrix((6, nx - 6))]) for j in jac]
-            )
-            g_rod = sp.hstack([jx, sp.csc_matrix((6 * n, n_uv))])
+            g_rod = _point_rows(jac, None, nx, n_uv)
             rows += [g_rod, -g_rod]
             rhs += [hi_rod - off, off - lo_rod]
             if prm.rod_brake_acc_mps2 is not None and solve > 0:
@@ -489,27 +497,13 @@ def solve_optimal(
                 # every leg can still brake at rod_brake_acc before the margin (as the safety
                 # layer assumes); |ldot_bar| from the previous iterate
                 c_env = np.abs(np.einsum("kij,kj->ki", jac, vbar)) / (2.0 * prm.rod_brake_acc_mps2)
-                je = sp.block_diag(
-                    [
-                        sp.hstack(
-                            [sp.csc_matrix(j), sp.csc_matrix(ck[:, None] * j), _zeros(6, nx - 12)]
-                        )
-                        for j, ck in zip(jac, c_env, strict=True)
-                    ]
-                )
-                g_env = sp.hstack([je, sp.csc_matrix((6 * n, n_uv))])
+                g_env = _point_rows(jac, c_env[:, :, None] * jac, nx, n_uv)
                 rows += [g_env, -g_env]
                 rhs += [hi_rod - off, off - lo_rod]
             # leg speed |J(pbar_k) v_k| and leg acceleration |J(pose at the move's start) u_k|,
             # as the MPC's leg rows (there over its first 0.5 s, here at every point)
             if prm.leg_vel_max_mps is not None:
-                jv = sp.block_diag(
-                    [
-                        sp.hstack([sp.csc_matrix((6, 6)), sp.csc_matrix(j), _zeros(6, nx - 12)])
-                        for j in jac
-                    ]
-                )
-                g_lv = sp.hstack([jv, sp.csc_matrix((6 * n, n_uv))])
+                g_lv = _point_rows(None, jac, nx, n_uv)
                 rows += [g_lv, -g_lv]
                 rhs += [np.full(6 * n, prm.leg_vel_max_mps)] * 2
             if prm.leg_acc_max_mps2 is not None:
@@ -699,7 +693,7 @@ def score_bound(
     -------
     ScoreBound
     """
-    from stewart_twin.scoring import perceived_rest
+    from stewart_twin.scoring import perceived_rest, score_scales
     from stewart_twin.vestibular import TABLE1, perceive
 
     if iterations < 0:
@@ -715,7 +709,7 @@ def score_bound(
     )
     ref = perceive(cues.f_mps2, cues.omega_rad_s, dt_s).all6
     thr = TABLE1.all6
-    scale = np.maximum(np.sqrt(np.mean((ref - perceived_rest()) ** 2, axis=0)), thr)
+    scale = score_scales(np.sqrt(np.mean((ref - perceived_rest()) ** 2, axis=0)))
     q_sum = float(np.sum(prm.q))
     best: ScoreBound | None = None
     history: list[float] = []
