@@ -38,15 +38,10 @@ def _cues(scen: str):  # noqa: ANN202
 
 def _run(job: tuple[str, tuple[float, ...] | None]) -> tuple[float, int]:
     from stewart_twin.pipeline import run_closed_loop
-    from stewart_twin.tuning import load_tuned_params
-    from stewart_twin.washout.classical import ClassicalWashout
     from stewart_twin.washout.mpc import MPCParams, MPCWashout
 
     scen, q = job
-    if q is None:
-        w = ClassicalWashout(load_tuned_params(), dt_s=0.01)
-    else:
-        w = MPCWashout(MPCParams(q=q), dt_s=0.01)
+    w = "classical-tuned" if q is None else MPCWashout(MPCParams(q=q), dt_s=0.01)
     m = run_closed_loop(_cues(scen), w, washout_name="candidate").metrics
     return float(m["score"]), int(m["legs"]["violations_cmd"] + m["legs"]["violations_measured"])
 
