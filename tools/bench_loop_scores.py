@@ -42,22 +42,18 @@ def _mpc_params(overrides: list[str]):  # noqa: ANN202
 
 
 def _make(name: str, cues, prm, dt: float):  # noqa: ANN001, ANN202
-    from stewart_twin.tuning import load_tuned_params
-    from stewart_twin.washout.classical import ClassicalWashout
+    """The washout ``name``; the MPC-based ones with ``prm`` (the registry has the defaults)."""
+    from stewart_twin.pipeline import make_washout
     from stewart_twin.washout.mpc import MPCWashout
     from stewart_twin.washout.optimal import OptimalWashout
 
-    if name == "classical":
-        return ClassicalWashout(dt_s=dt)
-    if name == "classical-tuned":
-        return ClassicalWashout(load_tuned_params(), dt_s=dt)
     if name == "mpc":
         return MPCWashout(prm, dt_s=dt)
     if name == "mpc-preview":
         return MPCWashout(dataclasses.replace(prm, reference="preview"), dt_s=dt, preview=cues)
     if name == "optimal":
         return OptimalWashout(cues, prm, dt_s=dt)
-    raise ValueError(name)
+    return make_washout(name, cues, dt)
 
 
 def main() -> int:
