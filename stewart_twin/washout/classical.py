@@ -309,6 +309,36 @@ def tilt_filter(zeta: float, omega_rad_s: float) -> StateSpace:
     return StateSpace(a, b, np.eye(2), np.zeros((2, 1)))
 
 
+def continuous_filters(
+    p: ClassicalParams,
+) -> tuple[tuple[StateSpace, ...], tuple[StateSpace, ...], tuple[StateSpace, ...]]:
+    """The continuous filters of ``p``: translational (x, y, z), rotational (roll, pitch, yaw)
+    and tilt (x, y), as built by :func:`translational_filter`, :func:`rotational_filter` and
+    :func:`tilt_filter`."""
+    trans = tuple(
+        translational_filter(
+            getattr(p, f"hp_trans_gain_{a}"),
+            getattr(p, f"hp_trans_zeta_{a}"),
+            getattr(p, f"hp_trans_omega_{a}_rad_s"),
+            getattr(p, f"hp_trans_omega_m_{a}_rad_s"),
+        )
+        for a in _TRANS
+    )
+    rot = tuple(
+        rotational_filter(
+            getattr(p, f"hp_rot_gain_{a}"),
+            getattr(p, f"hp_rot_zeta_{a}"),
+            getattr(p, f"hp_rot_omega_{a}_rad_s"),
+        )
+        for a in _ROT
+    )
+    tilt = tuple(
+        tilt_filter(getattr(p, f"lp_tilt_zeta_{a}"), getattr(p, f"lp_tilt_omega_{a}_rad_s"))
+        for a in ("x", "y")
+    )
+    return trans, rot, tilt
+
+
 def direct_gains(p: ClassicalParams, omega_rad_s: float = 1.0) -> F64:
     """Gain of each direct high-pass channel at ``omega_rad_s``, before any limiter (6,).
 
@@ -318,24 +348,10 @@ def direct_gains(p: ClassicalParams, omega_rad_s: float = 1.0) -> F64:
     is the filter part alone, cheap enough for a tuner's constraint. 1 rad/s is where the OMCT
     literature reads "gain and phase" of a motion system.
     """
-    w = float(omega_rad_s)
-    out = np.empty(6)
-    for i, ax in enumerate("xyz"):
-        ss = translational_filter(
-            getattr(p, f"hp_trans_gain_{ax}"),
-            getattr(p, f"hp_trans_zeta_{ax}"),
-            getattr(p, f"hp_trans_omega_{ax}_rad_s"),
-            getattr(p, f"hp_trans_omega_m_{ax}_rad_s"),
-        )
-        out[i] = p.f_scale[i] * abs(ss.freqresp(w)[0, 2, 0])
-    for i, ax in enumerate(("roll", "pitch", "yaw")):
-        ss = rotational_filter(
-            getattr(p, f"hp_rot_gain_{ax}"),
-            getattr(p, f"hp_rot_zeta_{ax}"),
-            getattr(p, f"hp_rot_omega_{ax}_rad_s"),
-        )
-        out[3 + i] = p.omega_scale[i] * abs(ss.freqresp(w)[0, 1, 0])
-    return out
+    trans, rot, _ = continuous_filters(p)
+    acc = [abs(ss.freqresp(omega_rad_s)[0, 2, 0]) for ss in trans]  # output 2: acceleration
+    rate = [abs(ss.freqresp(omega_rad_s)[0, 1, 0]) for ss in rot]  # output 1: rate
+    return np.concatenate([p.f_scale * acc, p.omega_scale * rate])
 
 
 @dataclass(frozen=True)
@@ -362,27 +378,7 @@ class ClassicalFilters:
     @staticmethod
     def build(p: ClassicalParams, dt_s: float) -> ClassicalFilters:
         """Construct and discretise every filter of ``p`` at ``dt_s`` (s)."""
-        trans = tuple(
-            translational_filter(
-                getattr(p, f"hp_trans_gain_{a}"),
-                getattr(p, f"hp_trans_zeta_{a}"),
-                getattr(p, f"hp_trans_omega_{a}_rad_s"),
-                getattr(p, f"hp_trans_omega_m_{a}_rad_s"),
-            )
-            for a in _TRANS
-        )
-        rot = tuple(
-            rotational_filter(
-                getattr(p, f"hp_rot_gain_{a}"),
-                getattr(p, f"hp_rot_zeta_{a}"),
-                getattr(p, f"hp_rot_omega_{a}_rad_s"),
-            )
-            for a in _ROT
-        )
-        tilt = tuple(
-            tilt_filter(getattr(p, f"lp_tilt_zeta_{a}"), getattr(p, f"lp_tilt_omega_{a}_rad_s"))
-            for a in ("x", "y")
-        )
+        trans, rot, tilt = continuous_filters(p)
         return ClassicalFilters(
             trans,
             rot,
