@@ -597,25 +597,20 @@ SATURATION_FRACTION: float = 0.999
 """An actuator force at or beyond this fraction of its forcerange bound counts as saturated."""
 
 
-def _saturation_count(force: F64, force_range: Any) -> int:
-    """Samples (rows of ``force``) with any actuator at its force limit (0 if unknown range)."""
+def _saturated(force: F64, force_range: Any) -> NDArray[np.bool_]:
+    """Per sample (row of ``force``): any actuator at its force limit (none if unknown range)."""
     if force_range is None or force.size == 0:
-        return 0
+        return np.zeros(len(force), dtype=bool)
     fr = np.asarray(force_range, dtype=float).reshape(-1, 2)
     lo, hi = SATURATION_FRACTION * fr[:, 0], SATURATION_FRACTION * fr[:, 1]
-    return int(np.count_nonzero(((force <= lo) | (force >= hi)).any(axis=1)))
+    return ((force <= lo) | (force >= hi)).any(axis=1)
 
 
 def _saturation_onsets(
-    force: F64, force_range: Any, dt_s: float, t0_s: float
+    sat: NDArray[np.bool_], dt_s: float, t0_s: float
 ) -> tuple[tuple[float, str], ...]:
     """``(t_s, "actuator_saturation")`` at the start of each run of saturated samples."""
-    if force_range is None or force.size == 0:
-        return ()
-    fr = np.asarray(force_range, dtype=float).reshape(-1, 2)
-    sat = (force <= SATURATION_FRACTION * fr[:, 0]) | (force >= SATURATION_FRACTION * fr[:, 1])
-    on = sat.any(axis=1)
-    starts = np.flatnonzero(on & ~np.concatenate([[False], on[:-1]]))
+    starts = np.flatnonzero(sat & ~np.concatenate([[False], sat[:-1]]))
     return tuple((float(t0_s + k * dt_s), "actuator_saturation") for k in starts)
 
 
@@ -871,7 +866,8 @@ def run_closed_loop(
     )
     metrics["safety_steps_active"] = stage.steps_active
     force_range = getattr(twin, "force_range_n", None)
-    metrics["safety"]["actuator_saturation"] = _saturation_count(all_force, force_range)
+    saturated = _saturated(all_force, force_range)
+    metrics["safety"]["actuator_saturation"] = int(np.count_nonzero(saturated))
     metrics["actuator_force_margin_n"] = _force_margin(all_force, force_range)
     metrics["park"] = park.summary(dt) if park is not None else None
     budget = getattr(getattr(washout, "params", None), "time_budget_s", None)
@@ -908,9 +904,7 @@ def run_closed_loop(
         metrics=metrics,
         safety_events=tuple(
             sorted(
-                stage.events
-                + tuple(extra_events)
-                + _saturation_onsets(all_force, force_range, dt, t_all[0]),
+                stage.events + tuple(extra_events) + _saturation_onsets(saturated, dt, t_all[0]),
                 key=lambda e: e[0],
             )
         ),
