@@ -12,7 +12,7 @@ import math
 
 from hypothesis import strategies as st
 
-from stewart_twin.frames import GRAVITY_MPS2 as G
+from stewart_twin.core.frames import GRAVITY_MPS2 as G
 
 F_MAX_MPS2 = 10.0 * G
 """Largest specific force the cue screening accepts (m/s^2)."""

@@ -1,4 +1,4 @@
-"""Attacks on the whole closed loop (:func:`stewart_twin.pipeline.run_closed_loop`, MuJoCo twin).
+"""Attacks on the whole closed loop (:func:`stewart_twin.loop.run_closed_loop`, MuJoCo twin).
 
 * Solver fault injection into the MPC's QP backend (H4's ``backend=`` hook): failures,
   infeasibility, NaN and absurd "optimal" solutions, exceptions and deterministic time-budget
@@ -24,14 +24,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from stewart_twin import pipeline
+from stewart_twin import loop as pipeline
+from stewart_twin import registry
+from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.cues import AircraftCues
-from stewart_twin.frames import GRAVITY_MPS2
-from stewart_twin.kinematics import GEOMETRY
+from stewart_twin.platform.kinematics import GEOMETRY
 from stewart_twin.washout.base import PoseCommand
 from tests.cue_strategies import F_MAX_MPS2, W_MAX_RAD_S, cue_segments
 
-twin_mod = pytest.importorskip("stewart_twin.twin")
+twin_mod = pytest.importorskip("stewart_twin.platform.twin")
 mpc_mod = pytest.importorskip("stewart_twin.washout.mpc")
 qp_mod = pytest.importorskip("stewart_twin.washout.qp")
 
@@ -203,7 +204,7 @@ def test_sabotaged_washout_is_contained_by_the_pipeline(twin, name: str) -> None
         **dict.fromkeys(range(180, 200), "huge"),
     }
     cues = pulse_cues()
-    wo = FlakyWashout(pipeline.make_washout(name, cues), faults)
+    wo = FlakyWashout(registry.make_washout(name, cues), faults)
     res = pipeline.run_closed_loop(cues, wo, twin=twin, washout_name=f"{name}-flaky")
     assert_safe(res, twin)
     s = res.metrics["safety"]

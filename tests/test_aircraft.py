@@ -15,10 +15,9 @@ import jsbsim
 import numpy as np
 import pytest
 
-from stewart_twin import REPO_ROOT
-from stewart_twin.aircraft.csv_source import write_cues_csv
-from stewart_twin.aircraft.flight import fly, gust_series
-from stewart_twin.aircraft.jsbsim_source import (
+from stewart_twin.core.frames import GRAVITY_MPS2, euler_to_matrix
+from stewart_twin.cues.aircraft.flight import fly, gust_series
+from stewart_twin.cues.aircraft.jsbsim_source import (
     AIRCRAFT,
     AIRCRAFT_DATA_DIR,
     FT_M,
@@ -26,10 +25,10 @@ from stewart_twin.aircraft.jsbsim_source import (
     FlightModel,
     make_socket_free_xml,
 )
-from stewart_twin.aircraft.metrics import flight_metrics
-from stewart_twin.aircraft.pilot import faa_upset_met
-from stewart_twin.frames import GRAVITY_MPS2, euler_to_matrix
-from stewart_twin.scenario import (
+from stewart_twin.cues.aircraft.metrics import flight_metrics
+from stewart_twin.cues.aircraft.pilot import faa_upset_met
+from stewart_twin.cues.csv_source import write_cues_csv
+from stewart_twin.cues.scenario import (
     FAA_SCENARIOS,
     SCENARIOS_DIR,
     flight_setup,
@@ -37,6 +36,7 @@ from stewart_twin.scenario import (
     scenario_cues,
     with_entry_mode,
 )
+from tests.paths import REPO_ROOT
 
 G = GRAVITY_MPS2
 
@@ -122,7 +122,7 @@ def test_trimmed_level_flight_reads_minus_g_and_no_rates(aircraft, weight_lb):
 
 
 def test_impossible_trim_is_a_clear_error():
-    from stewart_twin.errors import ConvergenceError
+    from stewart_twin.core.errors import ConvergenceError
 
     with pytest.raises(ConvergenceError, match="trim failed for the 737 at 139000 lb"):
         FlightModel("737").trim(altitude_ft=12000, speed_kcas=150, heading_deg=0, weight_lb=139000)
@@ -282,8 +282,8 @@ def test_fresh_process_gives_identical_cues(tmp_path):
     write_cues_csv(scenario_cues(sc), here)
     there = tmp_path / "there.csv"
     code = (
-        "import sys; from stewart_twin.scenario import load_scenario, scenario_cues; "
-        "from stewart_twin.aircraft.csv_source import write_cues_csv; "
+        "import sys; from stewart_twin.cues.scenario import load_scenario, scenario_cues; "
+        "from stewart_twin.cues.csv_source import write_cues_csv; "
         "write_cues_csv(scenario_cues(load_scenario(sys.argv[1])), sys.argv[2])"
     )
     env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))

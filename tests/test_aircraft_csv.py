@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stewart_twin.aircraft.csv_source import REQUIRED_COLUMNS, read_cues_csv, write_cues_csv
-from stewart_twin.aircraft.resample import resample_cues
 from stewart_twin.cli import main as cli_main
+from stewart_twin.core.errors import UserError
 from stewart_twin.cues import AircraftCues
-from stewart_twin.errors import UserError
+from stewart_twin.cues.csv_source import REQUIRED_COLUMNS, read_cues_csv, write_cues_csv
+from stewart_twin.cues.resample import resample_cues
 
 HEADER = ",".join(REQUIRED_COLUMNS)
 

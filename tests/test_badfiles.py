@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_twin import REPO_ROOT
-from stewart_twin.aircraft import write_cues_csv
 from stewart_twin.cli import main
+from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.cues import AircraftCues
-from stewart_twin.frames import GRAVITY_MPS2
+from stewart_twin.cues.csv_source import write_cues_csv
+from tests.paths import REPO_ROOT
 
 DT = 0.01
 TWO_GIB = 2 * 1024**3

@@ -9,10 +9,11 @@ import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stewart_twin.frames import GRAVITY_MPS2, gravity_specific_force_body
-from stewart_twin.limits import TABLE4
-from stewart_twin.vestibular import TABLE1
-from stewart_twin.washout.base import CueSample, Washout
+from stewart_twin.core.frames import GRAVITY_MPS2, gravity_specific_force_body
+from stewart_twin.core.limits import TABLE4
+from stewart_twin.cues.base import CueSample
+from stewart_twin.perception.vestibular import TABLE1
+from stewart_twin.washout.base import Washout
 from stewart_twin.washout.classical import (
     ClassicalParams,
     ClassicalWashout,

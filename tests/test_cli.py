@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_twin import REPO_ROOT
-from stewart_twin.aircraft import write_cues_csv
+from stewart_twin import registry
 from stewart_twin.cli import main
+from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.cues import AircraftCues
-from stewart_twin.frames import GRAVITY_MPS2
+from stewart_twin.cues.csv_source import write_cues_csv
+from tests.paths import REPO_ROOT
 
 DT = 0.01
 
@@ -145,14 +146,11 @@ def test_cli_process_exit_code_and_stderr(cue_csv: Path, tmp_path: Path) -> None
 def test_compare_skips_an_unavailable_default_washout(
     cue_csv: Path, tmp_path: Path, capsys, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from stewart_twin import pipeline
-
     def missing(cues, dt):
         raise FileNotFoundError("no parameter file, run the tuning first")
 
-    monkeypatch.setitem(pipeline.WASHOUTS, "needs-file", missing)
-    monkeypatch.setattr(pipeline, "COMPARE_WASHOUTS", ["classical", "needs-file"])
-    monkeypatch.setattr(pipeline, "_plugins_loaded", True)
+    monkeypatch.setitem(registry.WASHOUTS, "needs-file", missing)
+    monkeypatch.setattr(registry, "COMPARE_WASHOUTS", ["classical", "needs-file"])
     out = tmp_path / "cmp"
     rc = main(["compare", str(cue_csv), "--out", str(out), "--no-rrd", "--no-png"])
     assert rc == 0
@@ -198,9 +196,9 @@ def test_two_processes_write_bit_identical_timeseries(cue_csv: Path, tmp_path: P
 def test_a_diverging_run_is_reported_and_the_others_kept(
     cue_csv: Path, tmp_path: Path, capsys, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from stewart_twin import pipeline
-    from stewart_twin.errors import SimulationError
-    from stewart_twin.twin import StewartTwin
+    from stewart_twin import loop as pipeline
+    from stewart_twin.core.errors import SimulationError
+    from stewart_twin.platform.twin import StewartTwin
 
     real = pipeline._make_twin
 

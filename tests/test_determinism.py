@@ -12,10 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_twin import REPO_ROOT, outputs, pipeline
-from stewart_twin.aircraft import write_cues_csv
+from stewart_twin import loop as pipeline
+from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.cues import AircraftCues
-from stewart_twin.frames import GRAVITY_MPS2
+from stewart_twin.cues.csv_source import write_cues_csv
+from stewart_twin.viz import outputs
+from tests.paths import REPO_ROOT
 
 DT = 0.01
 WASHOUTS = ["classical", "mpc"]

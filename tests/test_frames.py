@@ -1,11 +1,11 @@
-"""Frame and rotation conventions (stewart_twin.frames)."""
+"""Frame and rotation conventions (stewart_twin.core.frames)."""
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from stewart_twin import frames
+from stewart_twin.core import frames
 
 angles = st.floats(-3.0, 3.0)
 

@@ -1,4 +1,5 @@
-"""Stewart kinematics (stewart_twin.kinematics): geometry facts, IK/FK, Jacobians, workspace."""
+"""Stewart kinematics (stewart_twin.platform.kinematics): geometry facts, IK/FK, Jacobians,
+workspace."""
 
 import itertools
 
@@ -7,9 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stewart_twin import frames
-from stewart_twin.errors import ConvergenceError
-from stewart_twin.kinematics import (
+from stewart_twin.core import frames
+from stewart_twin.core.errors import ConvergenceError
+from stewart_twin.core.limits import DOF_NAMES, TABLE4
+from stewart_twin.platform.kinematics import (
     GEOMETRY,
     StewartGeometry,
     check_workspace,
@@ -21,7 +23,6 @@ from stewart_twin.kinematics import (
     pose_to_world,
     single_axis_reach,
 )
-from stewart_twin.limits import DOF_NAMES, TABLE4
 
 
 def _segment_distance(p1, q1, p2, q2):

@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from stewart_twin import MODELS_DIR
-from stewart_twin.kinematics import GEOMETRY
+from stewart_twin.core.resources import MODELS_DIR
+from stewart_twin.platform.kinematics import GEOMETRY
 
 SCENE = MODELS_DIR / "scene.xml"
 LEGS = range(1, 7)

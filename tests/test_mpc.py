@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from stewart_twin.kinematics import GEOMETRY, leg_lengths, pose_rate_jacobian
-from stewart_twin.limits import TABLE4
-from stewart_twin.vestibular import DEFAULT_MODEL, TABLE1, TILT_MATRIX
-from stewart_twin.washout.base import CueSample, Washout
+from stewart_twin.core.limits import TABLE4
+from stewart_twin.cues.base import CueSample
+from stewart_twin.perception.vestibular import DEFAULT_MODEL, TABLE1, TILT_MATRIX
+from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths, pose_rate_jacobian
+from stewart_twin.washout.base import Washout
 from stewart_twin.washout.mpc import ONE_G_MPS2, MPCParams, MPCWashout
 from stewart_twin.washout.platform_model import (
     POS,
@@ -444,7 +445,7 @@ def test_preview_not_worse_than_causal_on_a_step() -> None:
 # ------------------------------------------------------------------------------------------
 def test_head_lever_arm_in_the_model() -> None:
     """Angular acceleration gives the head (1 m above the centre) specific force alpha x r."""
-    from stewart_twin.twin import HEAD_OFFSET_AIRCRAFT_M as TWIN_HEAD
+    from stewart_twin.platform.twin import HEAD_OFFSET_AIRCRAFT_M as TWIN_HEAD
     from stewart_twin.washout.platform_model import HEAD_OFFSET_AIRCRAFT_M, lever_arm_matrix
 
     assert np.array_equal(HEAD_OFFSET_AIRCRAFT_M, TWIN_HEAD)
@@ -458,7 +459,7 @@ def test_head_lever_arm_in_the_model() -> None:
     alpha = np.array([0.7, -1.1, 0.4])
     assert np.allclose(lever_arm_matrix(r) @ alpha, np.cross(alpha, r))
     # Against exact rigid-body kinematics of a small pitch oscillation (first order).
-    from stewart_twin.tuning import head_motion
+    from stewart_twin.analysis.tuning import head_motion
     from stewart_twin.washout.platform_model import linear_platform_cues
 
     t = np.arange(0.0, 4.0, DT)
@@ -509,7 +510,7 @@ def test_jerk_cost_equals_its_sum() -> None:
 
 def _sway_with_yaw(yaw_frame: bool) -> float:
     """Exact-kinematics sway specific force (RMS) for a held yaw-rate cue plus surge pulses."""
-    from stewart_twin.tuning import head_motion
+    from stewart_twin.analysis.tuning import head_motion
 
     def cue(t: float):
         f = np.array([3.0 * np.sin(1.5 * t) * (t > 1.0), 0.0, 0.0])
@@ -534,7 +535,7 @@ def test_safety_layer_does_not_need_to_brake_the_mpc() -> None:
     """The MPC's rod margin, stopping envelope and leg rows keep its commands outside every
     leg-limit intervention of the safety layer (rods, leg speed); the old 0.01 m margin
     without them was braked on most steps of this violent run (measured 697 of 800)."""
-    from stewart_twin.safety import SafetyLayer, SafetyParams
+    from stewart_twin.platform.safety import SafetyLayer, SafetyParams
     from stewart_twin.washout.base import PoseCommand
 
     def active(params: MPCParams) -> dict[str, int]:

@@ -2,9 +2,10 @@
 
 Both washouts are stepped through the same JSBSim cues; the commands are turned into the
 specific force and rate they give at the pilot's head by exact rigid-body kinematics
-(:func:`stewart_twin.tuning.head_motion`: lever arm, rotation of the translational
+(:func:`stewart_twin.analysis.tuning.head_motion`: lever arm, rotation of the translational
 acceleration into the head frame, Euler rates to body rates) and scored with
-:func:`stewart_twin.scoring.score_perception` (mean over channels of the RMS perceived error
+:func:`stewart_twin.perception.scoring.score_perception` (mean over channels of the RMS perceived
+error
 relative to each channel's cue). Flies four scenarios and runs 4 x 4500+ MPC steps (~20 s).
 The MuJoCo closed loop numbers are in ``tools/bench_loop_scores.py``.
 """
@@ -13,10 +14,10 @@ from __future__ import annotations
 
 import pytest
 
-from stewart_twin.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
-from stewart_twin.scoring import score_perception
-from stewart_twin.tuning import head_motion
-from stewart_twin.vestibular import perceive
+from stewart_twin.analysis.tuning import head_motion
+from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
+from stewart_twin.perception.scoring import score_perception
+from stewart_twin.perception.vestibular import perceive
 from stewart_twin.washout.classical import ClassicalWashout
 from stewart_twin.washout.mpc import MPCWashout
 from stewart_twin.washout.platform_model import run_washout

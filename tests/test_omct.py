@@ -11,10 +11,7 @@ import pytest
 from scipy import signal
 
 from stewart_twin import cli
-from stewart_twin.cues import AircraftCues
-from stewart_twin.errors import UserError
-from stewart_twin.frames import GRAVITY_MPS2, gravity_specific_force_body
-from stewart_twin.omct import (
+from stewart_twin.analysis.omct import (
     OMCT_FREQUENCIES_RAD_S,
     TESTS,
     ChainOutput,
@@ -26,6 +23,9 @@ from stewart_twin.omct import (
     run_omct,
     write_omct_json,
 )
+from stewart_twin.core.errors import UserError
+from stewart_twin.core.frames import GRAVITY_MPS2, gravity_specific_force_body
+from stewart_twin.cues import AircraftCues
 
 G = GRAVITY_MPS2
 TRIM = np.array([0.0, 0.0, -G])
@@ -274,7 +274,7 @@ def test_cli_user_errors(tmp_path, capsys) -> None:
 
 
 def test_plot_and_boundaries(tmp_path) -> None:
-    from stewart_twin.omct_plot import load_boundaries, load_omct_json, plot_omct
+    from stewart_twin.viz.omct_plot import load_boundaries, load_omct_json, plot_omct
 
     cfg = OmctConfig(workers=1, frequencies_rad_s=(0.631, 2.512, 10.0), **FAST)
     res = run_omct(LinearChain(), "linear", cfg)
@@ -306,7 +306,7 @@ def test_full_chain_classical_matches_its_linear_filters() -> None:
     tracks closely), heave is eq 5's third-order high-pass; the measured responses must match
     them to 3% in gain and 3 deg in phase, with no safety intervention or rod violation.
     """
-    from stewart_twin.omct import PipelineChain
+    from stewart_twin.analysis.omct import PipelineChain
     from stewart_twin.washout.classical import ClassicalParams
 
     p = ClassicalParams()

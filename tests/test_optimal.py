@@ -6,13 +6,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from stewart_twin.kinematics import GEOMETRY, leg_lengths
-from stewart_twin.limits import TABLE4
-from stewart_twin.tuning import classical_commands
-from stewart_twin.washout.base import CueSample
-from stewart_twin.washout.classical import ClassicalParams
-from stewart_twin.washout.mpc import MPCParams, MPCWashout, perceived_reference
-from stewart_twin.washout.optimal import (
+from stewart_twin import registry
+from stewart_twin.analysis.optimal import (
     OptimalSettings,
     OptimalWashout,
     linear_score,
@@ -21,6 +16,12 @@ from stewart_twin.washout.optimal import (
     solve_qp_ipm,
     trajectory_cost,
 )
+from stewart_twin.analysis.tuning import classical_commands
+from stewart_twin.core.limits import TABLE4
+from stewart_twin.cues.base import CueSample
+from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths
+from stewart_twin.washout.classical import ClassicalParams
+from stewart_twin.washout.mpc import MPCParams, MPCWashout, perceived_reference
 from tests.test_tuning import synthetic_cues
 
 DT = 0.01
@@ -123,9 +124,8 @@ def test_settings_validation_and_registration() -> None:
         OptimalSettings(input_dt_s=0.0)
     with pytest.raises(ValueError, match="n_solves"):
         OptimalSettings(n_solves=0)
-    from stewart_twin import pipeline
 
-    assert "optimal" in pipeline.WASHOUTS
+    assert "optimal" in registry.WASHOUTS
 
 
 def test_trajectory_cost_jerk_term_is_the_mpc_rectangle_rule() -> None:

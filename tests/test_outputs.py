@@ -8,10 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_twin import outputs, pipeline, rrd
+from stewart_twin import loop as pipeline
+from stewart_twin import registry
+from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.core.limits import DOF_NAMES
 from stewart_twin.cues import AircraftCues
-from stewart_twin.frames import GRAVITY_MPS2
-from stewart_twin.limits import DOF_NAMES
+from stewart_twin.viz import outputs, rrd
 
 DT = 0.01
 
@@ -131,7 +133,7 @@ def test_interrupted_write_leaves_no_partial_files(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, exc: BaseException
 ) -> None:
     res = pipeline.run_closed_loop(short_cues(1.0), "classical")
-    import stewart_twin.plotting as plotting
+    import stewart_twin.viz.plotting as plotting
 
     def boom(result, path) -> None:  # the last writer fails after the others wrote theirs
         Path(path).write_bytes(b"half a png")
@@ -156,7 +158,7 @@ def test_interrupted_write_leaves_no_partial_files(
 
 def test_exception_mid_run_writes_nothing(tmp_path: Path) -> None:
     """Compute first, write after: an exception in the loop leaves the folder empty."""
-    from stewart_twin.commands_run import run_one
+    from stewart_twin.cli.run import run_one
 
     class Exploding:
         dt_s = DT
@@ -175,14 +177,14 @@ def test_exception_mid_run_writes_nothing(tmp_path: Path) -> None:
                 raise KeyboardInterrupt
             return PoseCommand.neutral()
 
-    pipeline.register_washout("exploding-test", lambda cues, dt: Exploding())
+    registry.register_washout("exploding-test", lambda cues, dt: Exploding())
     try:
         out = tmp_path / "run"
         with pytest.raises(KeyboardInterrupt):
             run_one(short_cues(1.0), "exploding-test", out)
         assert not out.exists() or list(out.iterdir()) == []
     finally:
-        del pipeline.WASHOUTS["exploding-test"]
+        del registry.WASHOUTS["exploding-test"]
 
 
 def test_json_is_strict() -> None:
@@ -224,7 +226,7 @@ def test_safety_events_are_logged_in_the_rrd(tmp_path: Path) -> None:
 
 
 def _twin_that_fails_at(step_k: int, exc: BaseException):
-    from stewart_twin.twin import StewartTwin
+    from stewart_twin.platform.twin import StewartTwin
 
     class FailingTwin(StewartTwin):
         calls = 0
@@ -270,7 +272,7 @@ def test_interrupted_run_leaves_previous_outputs_or_none(
     start: str, exc: BaseException, tmp_path: Path, previous_run
 ) -> None:
     """The loop itself is interrupted (the twin raises mid-run) through ``run_one``."""
-    from stewart_twin.commands_run import run_one
+    from stewart_twin.cli.run import run_one
 
     out, before = _start(start, tmp_path, previous_run[1])
     twin = _twin_that_fails_at(50, exc)
@@ -310,8 +312,8 @@ def test_interrupted_writer_leaves_previous_outputs_or_none(
 
 def test_cli_interrupt_keeps_previous_outputs(tmp_path: Path, previous_run, monkeypatch) -> None:
     """Ctrl-C in ``stewart-twin run`` (exit 130) leaves the previous complete outputs."""
-    from stewart_twin.aircraft import write_cues_csv
     from stewart_twin.cli import main
+    from stewart_twin.cues.csv_source import write_cues_csv
 
     csv_path = tmp_path / "cues.csv"
     write_cues_csv(short_cues(1.0), csv_path)
@@ -324,7 +326,7 @@ def test_cli_interrupt_keeps_previous_outputs(tmp_path: Path, previous_run, monk
 
 
 def test_metrics_report_every_intervention_kind_and_the_park(written) -> None:
-    from stewart_twin.safety import COUNTER_KINDS
+    from stewart_twin.platform.safety import COUNTER_KINDS
 
     res, out = written
     m = json.loads((out / "metrics.json").read_text())

@@ -5,12 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stewart_twin import kinematics, pipeline
+from stewart_twin import loop as pipeline
+from stewart_twin import registry
+from stewart_twin.core.errors import UserError
+from stewart_twin.core.frames import GRAVITY_MPS2, gravity_specific_force_body
 from stewart_twin.cues import AircraftCues
-from stewart_twin.errors import UserError
-from stewart_twin.frames import GRAVITY_MPS2, gravity_specific_force_body
-from stewart_twin.vestibular import perceive
-from stewart_twin.washout.base import CueSample, PoseCommand
+from stewart_twin.cues.base import CueSample
+from stewart_twin.perception.vestibular import perceive
+from stewart_twin.platform import kinematics
+from stewart_twin.washout.base import PoseCommand
 
 DT = 0.01
 
@@ -148,16 +151,16 @@ def test_bad_cues_fail_before_anything_runs() -> None:
 
 
 def test_register_washout_extends_the_registry() -> None:
-    pipeline.register_washout("tilt-test", lambda cues, dt: TiltWashout(4, 0.01, dt_s=dt))
+    registry.register_washout("tilt-test", lambda cues, dt: TiltWashout(4, 0.01, dt_s=dt))
     try:
         res = pipeline.run_closed_loop(level_cues(1.0), "tilt-test")
         assert res.washout == "tilt-test"
     finally:
-        del pipeline.WASHOUTS["tilt-test"]
+        del registry.WASHOUTS["tilt-test"]
 
 
 def test_measured_pose_rate_matches_finite_difference() -> None:
-    from stewart_twin.twin import StewartTwin
+    from stewart_twin.platform.twin import StewartTwin
 
     tw = StewartTwin()
     tw.reset()

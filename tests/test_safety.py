@@ -9,12 +9,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from stewart_twin.core.errors import UserError
+from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.core.limits import TABLE4
 from stewart_twin.cues import AircraftCues
-from stewart_twin.errors import UserError
-from stewart_twin.frames import GRAVITY_MPS2
-from stewart_twin.kinematics import GEOMETRY, leg_lengths
-from stewart_twin.limits import TABLE4
-from stewart_twin.safety import (
+from stewart_twin.cues.base import CueSample
+from stewart_twin.perception.vestibular import TABLE1
+from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths
+from stewart_twin.platform.safety import (
     COUNTER_KINDS,
     SafetyLayer,
     SafetyParams,
@@ -24,8 +26,7 @@ from stewart_twin.safety import (
     park_ramp_s_for,
     validate_cues,
 )
-from stewart_twin.vestibular import TABLE1
-from stewart_twin.washout.base import CueSample, PoseCommand
+from stewart_twin.washout.base import PoseCommand
 
 DT = 0.01
 Z6 = np.zeros(6)
@@ -94,14 +95,14 @@ def test_params_reject_bad_values_naming_the_field(field, value):
 
 def test_default_leg_limits_match_the_twin_and_table4():
     """Leg limits: within the twin's slew limit, and covering each Table 4 single-axis rate."""
-    from stewart_twin.kinematics import pose_rate_jacobian
+    from stewart_twin.platform.kinematics import pose_rate_jacobian
 
     p = SafetyParams()
     jac = pose_rate_jacobian(np.zeros(6))
     single_axis_leg_rate = (np.abs(jac) * TABLE4.vel_max).max(axis=0)
     assert np.all(single_axis_leg_rate <= p.leg_vel_max_mps)
     try:
-        from stewart_twin.twin import StewartTwin
+        from stewart_twin.platform.twin import StewartTwin
     except ImportError:  # pragma: no cover
         pytest.skip("twin not available")
     twin = StewartTwin()

@@ -15,21 +15,22 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from stewart_twin.frames import GRAVITY_MPS2
-from stewart_twin.kinematics import GEOMETRY
-from stewart_twin.limits import TABLE4
-from stewart_twin.safety import SafetyLayer, SafetyParams
-from stewart_twin.washout.base import CueSample, PoseCommand
+from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.core.limits import TABLE4
+from stewart_twin.cues.base import CueSample
+from stewart_twin.platform.kinematics import GEOMETRY
+from stewart_twin.platform.safety import SafetyLayer, SafetyParams
+from stewart_twin.washout.base import PoseCommand
 from tests.cue_strategies import F_MAX_MPS2, cue_segments
 
-twin_mod = pytest.importorskip("stewart_twin.twin")
+twin_mod = pytest.importorskip("stewart_twin.platform.twin")
 classical_mod = pytest.importorskip("stewart_twin.washout.classical")
 mpc_mod = pytest.importorskip("stewart_twin.washout.mpc")
 
 DT = 0.01
 G = GRAVITY_MPS2
 F_MAX = F_MAX_MPS2
-SAT_FRACTION = 0.999  # as stewart_twin.pipeline.SATURATION_FRACTION
+SAT_FRACTION = 0.999  # as stewart_twin.loop.SATURATION_FRACTION
 SAT_MAX_SHARE = 0.02  # tolerated share of saturated samples under attack
 WASHOUTS = {
     "classical": lambda: classical_mod.ClassicalWashout(dt_s=DT),

@@ -7,11 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from stewart_twin.aircraft.csv_source import write_cues_csv
 from stewart_twin.cli import main as cli_main
+from stewart_twin.core.errors import UserError
 from stewart_twin.cues import AircraftCues
-from stewart_twin.errors import UserError
-from stewart_twin.scenario import (
+from stewart_twin.cues.csv_source import write_cues_csv
+from stewart_twin.cues.scenario import (
     FAA_SCENARIOS,
     Scenario,
     list_scenarios,
@@ -164,8 +164,8 @@ def test_cli_scenarios_lists_the_four(capsys):
 
 def test_pilot_defaults_have_one_source():
     """TOML schema, Scenario and PilotConfig agree on every pilot default (one source)."""
-    from stewart_twin.aircraft.pilot import PilotConfig
-    from stewart_twin.scenario import SCHEMA, Scenario, flight_setup
+    from stewart_twin.cues.aircraft.pilot import PilotConfig
+    from stewart_twin.cues.scenario import SCHEMA, Scenario, flight_setup
 
     pilot = {f.name: f.default for f in dataclasses.fields(PilotConfig)}
     scen = {f.name: f.default for f in dataclasses.fields(Scenario)}

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stewart_twin import scoring
-from stewart_twin.frames import GRAVITY_MPS2
-from stewart_twin.vestibular import TABLE1
+from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.perception import scoring
+from stewart_twin.perception.vestibular import TABLE1
 
 DT = 0.01
 

@@ -8,27 +8,27 @@ import json
 import numpy as np
 import pytest
 
-from stewart_twin.cues import AircraftCues
-from stewart_twin.frames import GRAVITY_MPS2
-from stewart_twin.kinematics import GEOMETRY
-from stewart_twin.tuning import (
+from stewart_twin import registry
+from stewart_twin.analysis.tuning import (
     DEFAULT_GAINS_1RAD_S,
     GAIN_FLOOR_FRACTION,
     PENALTY,
     TUNED_BOUNDS,
-    TUNED_PATH,
     ScenarioData,
     classical_commands,
     evaluate,
     gain_deficit,
     head_motion,
-    load_tuned_params,
     objective,
     params_from_vector,
     tune,
     vector_from_params,
 )
-from stewart_twin.washout.base import CueSample
+from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.cues import AircraftCues
+from stewart_twin.cues.base import CueSample
+from stewart_twin.platform.kinematics import GEOMETRY
+from stewart_twin.registry import TUNED_PATH, load_tuned_params
 from stewart_twin.washout.classical import ClassicalParams, ClassicalWashout, direct_gains
 
 DT = 0.01
@@ -198,7 +198,7 @@ def test_shipped_parameter_set_loads_within_bounds() -> None:
 
 
 def test_tuned_beats_defaults_on_every_faa_scenario_fast_path() -> None:
-    from stewart_twin.tuning import load_faa_data
+    from stewart_twin.analysis.tuning import load_faa_data
 
     p = load_tuned_params()
     for d in load_faa_data():
@@ -208,10 +208,9 @@ def test_tuned_beats_defaults_on_every_faa_scenario_fast_path() -> None:
 
 
 def test_classical_tuned_is_registered_with_the_pipeline() -> None:
-    from stewart_twin import pipeline
 
-    assert "classical-tuned" in pipeline.WASHOUTS
-    assert "classical-tuned" in pipeline.COMPARE_WASHOUTS
+    assert "classical-tuned" in registry.WASHOUTS
+    assert "classical-tuned" in registry.COMPARE_WASHOUTS
     if TUNED_PATH.exists():
-        w = pipeline.make_washout("classical-tuned", synthetic_cues(duration_s=1.0), DT)
+        w = registry.make_washout("classical-tuned", synthetic_cues(duration_s=1.0), DT)
         assert isinstance(w, ClassicalWashout) and w.params == load_tuned_params()

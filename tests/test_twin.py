@@ -1,18 +1,18 @@
-"""The MuJoCo twin (stewart_twin.twin) against kinematics, analytic motion and statics."""
+"""The MuJoCo twin (stewart_twin.platform.twin) against kinematics, analytic motion and statics."""
 
 import numpy as np
 import pytest
 
-from stewart_twin import frames
-from stewart_twin.errors import SimulationError
-from stewart_twin.kinematics import (
+from stewart_twin.core import frames
+from stewart_twin.core.errors import SimulationError
+from stewart_twin.platform.kinematics import (
     GEOMETRY,
     inverse_jacobian,
     leg_lengths,
     pose_rate_jacobian,
     pose_to_world,
 )
-from stewart_twin.twin import HEAD_OFFSET_AIRCRAFT_M, HEAD_OFFSET_M, StewartTwin
+from stewart_twin.platform.twin import HEAD_OFFSET_AIRCRAFT_M, HEAD_OFFSET_M, StewartTwin
 
 G = frames.GRAVITY_MPS2
 W = 2 * np.pi * 0.5  # 0.5 Hz

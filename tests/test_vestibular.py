@@ -1,4 +1,4 @@
-"""Vestibular model (stewart_twin.vestibular) against the formulas of eqs 16-21."""
+"""Vestibular model (stewart_twin.perception.vestibular) against the formulas of eqs 16-21."""
 
 import numpy as np
 import pytest
@@ -6,8 +6,8 @@ import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stewart_twin.frames import GRAVITY_MPS2, gravity_specific_force_body
-from stewart_twin.vestibular import (
+from stewart_twin.core.frames import GRAVITY_MPS2, gravity_specific_force_body
+from stewart_twin.perception.vestibular import (
     TABLE1,
     TILT_MATRIX,
     VestibularModel,

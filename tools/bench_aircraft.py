@@ -18,10 +18,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a plain checkout too
 
-from stewart_twin.aircraft.flight import fly  # noqa: E402
-from stewart_twin.aircraft.jsbsim_source import FLIGHT_RATE_HZ  # noqa: E402
-from stewart_twin.aircraft.resample import resample_cues  # noqa: E402
-from stewart_twin.scenario import (  # noqa: E402
+from stewart_twin.cues.aircraft.flight import fly  # noqa: E402
+from stewart_twin.cues.aircraft.jsbsim_source import FLIGHT_RATE_HZ  # noqa: E402
+from stewart_twin.cues.resample import resample_cues  # noqa: E402
+from stewart_twin.cues.scenario import (  # noqa: E402
     FAA_SCENARIOS,
     SCENARIOS_DIR,
     flight_setup,

@@ -3,7 +3,7 @@
 For each scenario: classical (defaults), classical-tuned, MPC causal, MPC preview and the optimal
 bound (all with the *current* defaults of :class:`~stewart_twin.washout.mpc.MPCParams`, or a
 variant given with ``--mpc key=value``), each run through
-:func:`stewart_twin.pipeline.run_closed_loop`. Prints the score, its per-channel terms, the
+:func:`stewart_twin.loop.run_closed_loop`. Prints the score, its per-channel terms, the
 commanded / measured leg violations and the safety-layer interventions, then the table of ratios
 MPC / classical, MPC / classical-tuned and MPC / optimal.
 
@@ -43,9 +43,9 @@ def _mpc_params(overrides: list[str]):  # noqa: ANN202
 
 def _make(name: str, cues, prm, dt: float):  # noqa: ANN001, ANN202
     """The washout ``name``; the MPC-based ones with ``prm`` (the registry has the defaults)."""
-    from stewart_twin.pipeline import make_washout
+    from stewart_twin.analysis.optimal import OptimalWashout
+    from stewart_twin.registry import make_washout
     from stewart_twin.washout.mpc import MPCWashout
-    from stewart_twin.washout.optimal import OptimalWashout
 
     if name == "mpc":
         return MPCWashout(prm, dt_s=dt)
@@ -66,9 +66,9 @@ def main() -> int:
 
     import numpy as np
 
-    from stewart_twin.pipeline import run_closed_loop
-    from stewart_twin.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
-    from stewart_twin.scoring import perceived_rest, score_from_rms
+    from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
+    from stewart_twin.loop import run_closed_loop
+    from stewart_twin.perception.scoring import perceived_rest, score_from_rms
 
     dt = 0.01
     prm = _mpc_params(a.mpc)

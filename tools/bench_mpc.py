@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from stewart_twin.cues import AircraftCues
-from stewart_twin.scenario import resolve_scenario, scenario_cues
+from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
 from stewart_twin.washout.mpc import MPCParams, MPCWashout, cue_deviation
 from stewart_twin.washout.qp import DaqpBackend, OsqpBackend, QpsolversBackend, SparseQP
 

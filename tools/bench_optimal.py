@@ -1,7 +1,7 @@
 """Optimal bound vs causal washouts on the FAA scenarios, in the linear model (no MuJoCo).
 
 For each scenario: the offline solve (wall time, interior-point iterations, exact-IK rod margin),
-then the linear-model score (:func:`stewart_twin.washout.optimal.linear_score`) of classical
+then the linear-model score (:func:`stewart_twin.analysis.optimal.linear_score`) of classical
 (defaults), classical-tuned, MPC causal, MPC preview and the optimal bound, the MPC's cost
 (:func:`trajectory_cost`, same function, 100 Hz quadrature) against the optimum's, and the
 ratios. Usage: ``python tools/bench_optimal.py [scenario ...]``.
@@ -15,17 +15,18 @@ import time
 
 import numpy as np
 
-from stewart_twin.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
-from stewart_twin.tuning import TUNED_PATH, classical_commands, load_tuned_params
-from stewart_twin.washout.base import CueSample
-from stewart_twin.washout.classical import ClassicalParams
-from stewart_twin.washout.mpc import MPCParams, MPCWashout, perceived_reference
-from stewart_twin.washout.optimal import (
+from stewart_twin.analysis.optimal import (
     OptimalWashout,
     linear_score,
     model_trajectory,
     trajectory_cost,
 )
+from stewart_twin.analysis.tuning import classical_commands
+from stewart_twin.cues.base import CueSample
+from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
+from stewart_twin.registry import TUNED_PATH, load_tuned_params
+from stewart_twin.washout.classical import ClassicalParams
+from stewart_twin.washout.mpc import MPCParams, MPCWashout, perceived_reference
 
 DT = 0.01
 

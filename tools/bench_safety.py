@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from stewart_twin.kinematics import leg_lengths
-from stewart_twin.safety import SafetyLayer, SafetyParams
+from stewart_twin.platform.kinematics import leg_lengths
+from stewart_twin.platform.safety import SafetyLayer, SafetyParams
 from stewart_twin.washout.base import PoseCommand
 
 DT_S = 0.01

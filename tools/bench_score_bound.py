@@ -1,8 +1,8 @@
 """Lowest score any washout can reach on each FAA scenario (linear model), and where it sits.
 
 For each scenario: the linear-model score of the MPC-cost optimum
-(:func:`~stewart_twin.washout.optimal.solve_optimal`) and of the score minimum
-(:func:`~stewart_twin.washout.optimal.score_bound`, IRLS), their per-channel terms, and the
+(:func:`~stewart_twin.analysis.optimal.solve_optimal`) and of the score minimum
+(:func:`~stewart_twin.analysis.optimal.score_bound`, IRLS), their per-channel terms, and the
 score-minimum trajectory replayed through the MuJoCo twin. With ``--targets`` it prints each
 target score (e.g. 0.8 x the classical washout's) against the minimum.
 
@@ -30,14 +30,14 @@ def main() -> int:
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args()
 
-    from stewart_twin.pipeline import run_closed_loop
-    from stewart_twin.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
-    from stewart_twin.washout.optimal import (
+    from stewart_twin.analysis.optimal import (
         OptimalWashout,
         linear_score,
         score_bound,
         solve_optimal,
     )
+    from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
+    from stewart_twin.loop import run_closed_loop
 
     dt = 0.01
     out: dict[str, dict] = {}

@@ -25,8 +25,8 @@ import time
 import mujoco
 import numpy as np
 
-from stewart_twin.kinematics import leg_lengths, pose_rate_jacobian
-from stewart_twin.twin import StewartTwin
+from stewart_twin.platform.kinematics import leg_lengths, pose_rate_jacobian
+from stewart_twin.platform.twin import StewartTwin
 
 
 def bench_speed(seconds: float = 10.0) -> None:

@@ -1,7 +1,7 @@
 """Coordinate search of the MPC's perceived-error weights ``q`` in the MuJoCo loop.
 
 Objective: the mean over the four FAA scenarios of the closed-loop score of the MPC divided by
-that of ``classical-tuned`` (both run here through :func:`stewart_twin.pipeline.run_closed_loop`),
+that of ``classical-tuned`` (both run here through :func:`stewart_twin.loop.run_closed_loop`),
 subject to zero commanded and measured leg violations. Each sweep tries every weight times 2
 and times 0.5 (and, with ``--scale-move``, all six together); the first improving move is
 taken. Deterministic (the loop is bit-identical); the scenarios run in parallel over
@@ -29,7 +29,7 @@ _CUES: dict = {}
 
 
 def _cues(scen: str):  # noqa: ANN202
-    from stewart_twin.scenario import resolve_scenario, scenario_cues
+    from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
 
     if scen not in _CUES:
         _CUES[scen] = scenario_cues(resolve_scenario(scen), dt_s=0.01)
@@ -37,7 +37,7 @@ def _cues(scen: str):  # noqa: ANN202
 
 
 def _run(job: tuple[str, tuple[float, ...] | None]) -> tuple[float, int]:
-    from stewart_twin.pipeline import run_closed_loop
+    from stewart_twin.loop import run_closed_loop
     from stewart_twin.washout.mpc import MPCParams, MPCWashout
 
     scen, q = job
@@ -55,7 +55,7 @@ def main() -> int:
     ap.add_argument("--log", type=Path, default=None)
     a = ap.parse_args()
 
-    from stewart_twin.scenario import FAA_SCENARIOS
+    from stewart_twin.cues.scenario import FAA_SCENARIOS
     from stewart_twin.washout.mpc import MPCParams
 
     scen = list(FAA_SCENARIOS)

@@ -2,7 +2,7 @@
 
 A washout is stepped at its own fixed rate ``dt_s`` (100 Hz by default) with one aircraft cue
 sample and returns one platform pose command. All quantities use the aircraft convention of
-:mod:`stewart_twin.frames` (x forward, y right, z down); the pose is relative to neutral.
+:mod:`stewart_twin.core.frames` (x forward, y right, z down); the pose is relative to neutral.
 """
 
 from __future__ import annotations
@@ -13,26 +13,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from stewart_twin.cues.base import CueSample
+
 F64 = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class CueSample:
-    """One aircraft cue sample at the pilot station.
-
-    Attributes
-    ----------
-    t_s : float
-        Time (s).
-    f_mps2 : ndarray (3,)
-        Specific force, body axes (m/s^2); ``(0, 0, -g)`` in level 1 g flight.
-    omega_rad_s : ndarray (3,)
-        Body rates p, q, r (rad/s).
-    """
-
-    t_s: float
-    f_mps2: F64
-    omega_rad_s: F64
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,8 @@ Signal flow per :meth:`ClassicalWashout.step` (aircraft convention: x fwd, y rig
    Velocity and acceleration are passed through the limiter by the chain rule.
 
 Every linear filter is discretised exactly (zero-order hold) by
-:meth:`stewart_twin.vestibular.StateSpace.discretize` — the one discretisation code path of the
+:meth:`stewart_twin.perception.vestibular.StateSpace.discretize` — the one discretisation code path
+of the
 project. :attr:`ClassicalWashout.filters` exposes the continuous and discrete systems so their
 frequency responses can be tested against eqs 5-7.
 
@@ -71,10 +72,11 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from stewart_twin.frames import GRAVITY_MPS2, euler_rate_matrix, euler_to_matrix
-from stewart_twin.limits import TABLE4, WorkspaceLimits
-from stewart_twin.vestibular import TABLE1, DiscreteStateSpace, StateSpace
-from stewart_twin.washout.base import CueSample, PoseCommand
+from stewart_twin.core.frames import GRAVITY_MPS2, euler_rate_matrix, euler_to_matrix
+from stewart_twin.core.limits import TABLE4, WorkspaceLimits
+from stewart_twin.cues.base import CueSample
+from stewart_twin.perception.vestibular import TABLE1, DiscreteStateSpace, StateSpace
+from stewart_twin.washout.base import PoseCommand
 
 F64 = NDArray[np.float64]
 
@@ -344,7 +346,8 @@ def direct_gains(p: ClassicalParams, omega_rad_s: float = 1.0) -> F64:
 
     Surge / sway / heave: ``f_scale * |eq 5(j w)|`` (platform acceleration per aircraft specific
     force, both m/s^2); roll / pitch / yaw: ``omega_scale * |eq 6(j w)|`` (rad/s per rad/s).
-    The OMCT direct tests (:mod:`stewart_twin.omct`) measure this gain on the whole chain; this
+    The OMCT direct tests (:mod:`stewart_twin.analysis.omct`) measure this gain on the whole chain;
+    this
     is the filter part alone, cheap enough for a tuner's constraint. 1 rad/s is where the OMCT
     literature reads "gain and phase" of a motion system.
     """

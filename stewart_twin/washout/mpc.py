@@ -41,12 +41,23 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.core.limits import TABLE4, WorkspaceLimits
 from stewart_twin.cues import AircraftCues
-from stewart_twin.frames import GRAVITY_MPS2
-from stewart_twin.kinematics import GEOMETRY, StewartGeometry, leg_lengths, pose_rate_jacobian
-from stewart_twin.limits import TABLE4, WorkspaceLimits
-from stewart_twin.vestibular import DEFAULT_MODEL, TABLE1, PerceptionThresholds, VestibularModel
-from stewart_twin.washout.base import CueSample, PoseCommand
+from stewart_twin.cues.base import CueSample
+from stewart_twin.perception.vestibular import (
+    DEFAULT_MODEL,
+    TABLE1,
+    PerceptionThresholds,
+    VestibularModel,
+)
+from stewart_twin.platform.kinematics import (
+    GEOMETRY,
+    StewartGeometry,
+    leg_lengths,
+    pose_rate_jacobian,
+)
+from stewart_twin.washout.base import PoseCommand
 from stewart_twin.washout.platform_model import (
     N_STATES,
     POS,
@@ -175,7 +186,7 @@ class MPCParams:
     rod_margin_m : float
         Stroke kept free at both ends of the rods (m), [0, 0.1], at every constrained point
         after the first. Default 0.04 m: the safety layer downstream
-        (:class:`stewart_twin.safety.SafetyParams`: rod margin 0.02 m, and its pose-space
+        (:class:`stewart_twin.platform.safety.SafetyParams`: rod margin 0.02 m, and its pose-space
         braking plans to half that margin again, i.e. it starts braking legs 0.03 m from the
         end stops) must never see an MPC command in its band; 0.01 m of linearisation and
         inter-sample slack on top. With 0.01 m the safety layer braked the MPC 29-280 times

@@ -2,7 +2,7 @@
 
 Seed paper eq 22: the platform's six degrees of freedom (surge, sway, heave, roll, pitch, yaw;
 aircraft convention, relative to neutral) driven by their accelerations, in series with the
-vestibular model of :mod:`stewart_twin.vestibular` (the very same ``VestibularModel.ss``
+vestibular model of :mod:`stewart_twin.perception.vestibular` (the very same ``VestibularModel.ss``
 object, not a copy of its transfer functions).
 
 State ``x`` (24) = ``[pos (6), vel (6), otolith (6), canal (6)]``; input ``u`` (6) = platform
@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stewart_twin.vestibular import (
+from stewart_twin.perception.vestibular import (
     DEFAULT_MODEL,
     TILT_MATRIX,
     DiscreteStateSpace,
@@ -57,7 +57,8 @@ N_STATES = 24
 
 HEAD_OFFSET_AIRCRAFT_M: F64 = np.array([0.0, 0.0, -1.0])
 """Pilot's head relative to the platform centre (the pose's reference point), aircraft axes (m):
-1 m above it (z down). Equal to :data:`stewart_twin.twin.HEAD_OFFSET_AIRCRAFT_M` (tested; not
+1 m above it (z down). Equal to :data:`stewart_twin.platform.twin.HEAD_OFFSET_AIRCRAFT_M` (tested;
+not
 imported to keep MuJoCo out of the washout package)."""
 HEAD_OFFSET_AIRCRAFT_M.setflags(write=False)
 
@@ -317,7 +318,7 @@ def run_washout(washout: object, f_mps2: F64, omega_rad_s: F64, t_s: F64) -> tup
     Returns pose, vel, acc (N, 6) each; ``reset`` with the first sample, then one ``step``
     per sample (the first included).
     """
-    from stewart_twin.washout.base import CueSample  # noqa: PLC0415
+    from stewart_twin.cues.base import CueSample  # noqa: PLC0415
 
     n = len(t_s)
     out = np.empty((3, n, 6))

@@ -31,8 +31,13 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from stewart_twin.kinematics import GEOMETRY, StewartGeometry, leg_lengths, pose_rate_jacobian
-from stewart_twin.limits import WorkspaceLimits
+from stewart_twin.core.limits import WorkspaceLimits
+from stewart_twin.platform.kinematics import (
+    GEOMETRY,
+    StewartGeometry,
+    leg_lengths,
+    pose_rate_jacobian,
+)
 from stewart_twin.washout.platform_model import POS, VEL, CondensedPrediction
 
 F64 = NDArray[np.float64]
@@ -183,7 +188,8 @@ class RodRows:
 
     About a linearisation pose ``pbar_k`` (the predicted trajectory of the previous plan),
     ``l(p_k) ~ l(pbar_k) + J(pbar_k) (p_k - pbar_k)`` with ``J = d l / d pose`` (the eq-14
-    inverse Jacobian mapped to pose rates, :func:`stewart_twin.kinematics.pose_rate_jacobian`),
+    inverse Jacobian mapped to pose rates,
+    :func:`stewart_twin.platform.kinematics.pose_rate_jacobian`),
     and ``p_k = P_k U + Phi_k x0``. Rows: ``rod_min + margin <= l(p_k) <= rod_max - margin``.
 
     Parameters

@@ -1,0 +1,1 @@
+"""The bundled scenario TOML files, shipped as ``stewart_twin.scenarios``."""

@@ -1,0 +1,686 @@
+"""Tuning of the classical washout on the four FAA scenarios (``stewart-twin tune``).
+
+Problem
+-------
+Minimise the perceived mismatch ``score`` of :mod:`stewart_twin.perception.scoring` (mean over the
+six
+channels of the RMS perceived error relative to each channel's cue), averaged over the four FAA
+upset scenarios, subject to **zero rod-limit violations**: the exact inverse kinematics of every
+commanded pose (100 Hz) must keep all six legs inside ``[rod_min + margin, rod_max - margin]``
+(margin :data:`ROD_MARGIN_M`, the MPC's default margin, so both washouts get the same stroke).
+
+Fast path (what the optimiser evaluates)
+----------------------------------------
+The MuJoCo loop costs seconds per scenario, far too slow for thousands of candidates, so each
+candidate is evaluated on the *commanded* motion instead:
+
+1. the classical washout (:func:`classical_commands`, an exact vectorised re-implementation of
+   :class:`~stewart_twin.washout.classical.ClassicalWashout`, tested equal to its ``step`` loop
+   to 1e-8 relative (rounding of the ``lfilter`` form): only the rotational/tilt recursion,
+   which feeds the platform attitude back into ``T_S`` and ``T_L``, runs as a scalar loop;
+   the translational filters run as ``lfilter``);
+2. exact rigid-body kinematics of the commanded pose at the pilot's head (1 m above the
+   platform, :data:`stewart_twin.platform.twin.HEAD_OFFSET_AIRCRAFT_M`): specific force
+   ``R^T (a_head - g)`` and body rates (:func:`head_motion`), sampled like the closed loop
+   (sample ``k`` is the state commanded by step ``k - 1``);
+3. the linear vestibular model (:func:`stewart_twin.perception.vestibular.perceive`) and the score;
+4. exact IK (:func:`stewart_twin.platform.kinematics.leg_lengths`) of every commanded pose.
+
+It ignores the servo lag and structural dynamics of the twin and the safety layer (which, for a
+candidate within the rod limits, should not intervene); the winner is verified in the MuJoCo
+closed loop (``stewart-twin tune --verify``).
+
+Optimiser
+---------
+:func:`scipy.optimize.differential_evolution` (``best1bin``, seeded, deferred updating so the
+population is evaluated in parallel over ``workers`` processes) on :data:`TUNED_BOUNDS`; the
+literature defaults are injected as a population member (``x0``), so the result can only be at
+least as good as the defaults. Infeasible candidates score ``PENALTY + 100 * excess_m`` (any
+feasible candidate beats any infeasible one). The bounds keep every channel alive: high-pass
+gains at least 0.3 (translations) / 0.5 (rotations), force scales at least 0.5, break
+frequencies at most 6 rad/s (translations) / 2 rad/s (rotations); and, because bounds on single
+parameters did not stop the first tuning from cutting roll, yaw and heave to 10-30 % of their
+default gain through break frequency and damping together, a candidate whose direct gain at
+1 rad/s falls below :data:`GAIN_FLOOR_FRACTION` of the defaults' in any channel is infeasible.
+Per-channel results are reported so any remaining trend is visible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import multiprocessing
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.signal
+from numpy.typing import NDArray
+
+from stewart_twin.core.frames import GRAVITY_MPS2, euler_to_matrix
+from stewart_twin.core.limits import TABLE4, WorkspaceLimits
+from stewart_twin.perception.scoring import perceived_rest, score_from_rms
+from stewart_twin.perception.vestibular import perceive
+from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths
+from stewart_twin.washout.classical import (
+    ClassicalFilters,
+    ClassicalParams,
+    direct_gains,
+    soft_limit,
+)
+
+F64 = NDArray[np.float64]
+
+
+"""The shipped parameter set ``classical-tuned`` (written by ``stewart-twin tune``)."""
+
+ROD_MARGIN_M: float = 0.04
+"""Stroke kept free at both rod ends by the tuned classical (m).
+
+The safety layer (:mod:`stewart_twin.platform.safety`) keeps 0.02 m and starts braking legs that
+approach
+that band with speed; a candidate tuned up to 0.01 m (the MPC's margin) was braked by it in the
+MuJoCo loop and scored worse there than on the fast path (nose_high 2.23 vs 1.93). 0.04 m keeps
+the tuned classical clear of the safety layer, so the fast path predicts the loop."""
+
+PENALTY: float = 1.0e3
+"""Objective of an infeasible candidate (plus 100 x its rod excess in m)."""
+
+GAIN_FLOOR_FRACTION: float = 0.5
+"""Each direct channel's gain at 1 rad/s (:func:`~stewart_twin.washout.classical.direct_gains`)
+must stay at least this fraction of the literature defaults' gain.
+
+Without it the tuner of the first session moved break frequencies and damping to their bounds
+and cut roll and yaw to 0.075 (defaults 0.25 / 0.30) and heave to 0.0024 (defaults 0.021) at
+1 rad/s: channels switched off while every gain stayed inside its bound. Half the default gain
+is our choice (no published OMCT fidelity boundary was found to cite); it keeps every channel
+cueing in the band the OMCT reads."""
+
+DEFAULT_GAINS_1RAD_S: F64 = direct_gains(ClassicalParams())
+"""Direct-channel gains of the literature defaults at 1 rad/s (surge ... yaw)."""
+
+
+def gain_deficit(p: ClassicalParams) -> float:
+    """Sum over the six channels of the relative shortfall below the gain floor (0 = none)."""
+    floor = GAIN_FLOOR_FRACTION * DEFAULT_GAINS_1RAD_S
+    return float(np.sum(np.maximum(0.0, floor - direct_gains(p)) / floor))
+
+
+HEAD_OFFSET_AIRCRAFT_M: F64 = np.array([0.0, 0.0, -1.0])
+"""Pilot head in the platform frame, aircraft axes (m); equals the twin's default head site."""
+
+TUNED_BOUNDS: dict[str, tuple[float, float]] = {
+    # translational high-pass (eq 5)
+    "hp_trans_gain_x": (0.3, 1.0),
+    "hp_trans_gain_y": (0.3, 1.0),
+    "hp_trans_gain_z": (0.3, 1.0),
+    "hp_trans_zeta_x": (0.5, 1.5),
+    "hp_trans_zeta_y": (0.5, 1.5),
+    "hp_trans_zeta_z": (0.5, 1.5),
+    "hp_trans_omega_x_rad_s": (0.5, 6.0),
+    "hp_trans_omega_y_rad_s": (0.5, 6.0),
+    "hp_trans_omega_z_rad_s": (0.5, 6.0),
+    "hp_trans_omega_m_x_rad_s": (0.05, 3.0),
+    "hp_trans_omega_m_y_rad_s": (0.05, 3.0),
+    "hp_trans_omega_m_z_rad_s": (0.05, 3.0),
+    # rotational high-pass (eq 6)
+    "hp_rot_gain_roll": (0.5, 1.0),
+    "hp_rot_gain_pitch": (0.5, 1.0),
+    "hp_rot_gain_yaw": (0.5, 1.0),
+    "hp_rot_zeta_roll": (0.5, 1.5),
+    "hp_rot_zeta_pitch": (0.5, 1.5),
+    "hp_rot_zeta_yaw": (0.5, 1.5),
+    "hp_rot_omega_roll_rad_s": (0.1, 2.0),
+    "hp_rot_omega_pitch_rad_s": (0.1, 2.0),
+    "hp_rot_omega_yaw_rad_s": (0.1, 2.0),
+    # tilt coordination (eqs 7-9) and the scaling/limiting in front of it
+    "lp_tilt_zeta_x": (0.5, 1.5),
+    "lp_tilt_zeta_y": (0.5, 1.5),
+    "lp_tilt_omega_x_rad_s": (1.0, 10.0),
+    "lp_tilt_omega_y_rad_s": (1.0, 10.0),
+    "f_scale_x": (0.5, 1.0),
+    "f_scale_y": (0.5, 1.0),
+    "f_limit_x_mps2": (0.5, 3.5),
+    "f_limit_y_mps2": (0.5, 3.0),
+}
+"""Tuned parameters and their search bounds; every other field keeps its default."""
+
+_F_1G = np.array([0.0, 0.0, -GRAVITY_MPS2])
+_G_FIXED = np.array([0.0, 0.0, GRAVITY_MPS2])
+
+
+# --------------------------------------------------------------------------------------------
+# Fast re-implementation of the classical washout (exact, vectorised where possible)
+# --------------------------------------------------------------------------------------------
+def _lsim_zero_dc(sysd: Any, u: F64) -> F64:
+    """Outputs of a discrete SISO-input system adapted to ``u[0]`` (zero DC gain), (N, n_out).
+
+    ``x_{k+1} = A x_k + B u_k`` *then* ``y_k = C x_{k+1} + D u_k`` as in ``ClassicalWashout``
+    (it updates the state first, then reads the output with the same input); the filters have
+    zero DC gain, so starting adapted to ``u[0]`` equals filtering ``u - u[0]`` from rest.
+    """
+    a, b, c, d = sysd.a, sysd.b, sysd.c, sysd.d
+    du = u - u[0]
+    out = np.empty((u.size, c.shape[0]))
+    # y_k = C (A x_k + B du_k) + D du_k with x_0 = 0: transfer function C A (zI - A)^-1 B
+    # + (C B + D) seen on du_k, i.e. the system (A, B, C A, C B + D).
+    for i in range(c.shape[0]):
+        num, den = scipy.signal.ss2tf(a, b, c[i : i + 1] @ a, c[i : i + 1] @ b + d[i : i + 1])
+        out[:, i] = scipy.signal.lfilter(num[0], den, du)
+    return out
+
+
+def classical_commands(
+    params: ClassicalParams,
+    f_mps2: F64,
+    omega_rad_s: F64,
+    dt_s: float = 0.01,
+    limits: WorkspaceLimits = TABLE4,
+    filters: ClassicalFilters | None = None,
+) -> tuple[F64, F64, F64]:
+    """Pose commands of :class:`ClassicalWashout` for a whole cue record, fast.
+
+    Equivalent to ``reset(sample 0)`` then ``step(sample k)`` for every ``k`` (row ``k`` is the
+    command returned by step ``k``, for time ``t_k + dt``).
+
+    Parameters
+    ----------
+    params : ClassicalParams
+    f_mps2, omega_rad_s : ndarray (N, 3)
+        Aircraft specific force (m/s^2) and body rates (rad/s).
+    dt_s : float
+        Washout period (s).
+    limits : WorkspaceLimits
+    filters : ClassicalFilters, optional
+        ``ClassicalFilters.build(params, dt_s)``, if already built.
+
+    Returns
+    -------
+    pose, vel, acc : ndarray (N, 6)
+        Command and its first two derivatives (m, rad; aircraft convention).
+    """
+    p = params
+    filt = filters or ClassicalFilters.build(p, dt_s)
+    f = np.asarray(f_mps2, dtype=float)
+    w = np.asarray(omega_rad_s, dtype=float)
+    n = f.shape[0]
+    f_s = _F_1G + np.clip(p.f_scale * (f - _F_1G), -p.f_limit_mps2, p.f_limit_mps2)
+    w_s = np.clip(p.omega_scale * w, -p.omega_limit_rad_s, p.omega_limit_rad_s)
+    g = GRAVITY_MPS2
+    theta_t = np.arcsin(np.clip(f_s[:, 0] / g, -1.0, 1.0))
+    phi_t = -np.arcsin(np.clip(f_s[:, 1] / (g * np.cos(theta_t)), -1.0, 1.0))
+
+    # --- rotational high-pass + tilt + angle limiter: scalar recursion (beta feeds T_S) ----
+    rot = [(s.a.tolist(), s.b[:, 0].tolist(), s.c.tolist(), s.d[:, 0].tolist()) for s in filt.rot_d]
+    tilt = [(s.a.tolist(), s.b[:, 0].tolist()) for s in filt.tilt_d]
+    r_lim = (p.tilt_rate_limit_pitch_rad_s, p.tilt_rate_limit_roll_rad_s)  # tilt j=0 x->pitch
+    dv_lim = (p.tilt_acc_limit_pitch_rad_s2 * dt_s, p.tilt_acc_limit_roll_rad_s2 * dt_s)
+    knee = p.limiter_knee
+    lo_a = limits.pos_min[3:].tolist()
+    hi_a = limits.pos_max[3:].tolist()
+    ws = w_s.tolist()
+    tt = np.column_stack([theta_t, phi_t]).tolist()
+    ang_raw = np.empty((n, 3))
+    rate_raw = np.empty((n, 3))
+    ang_lim = np.empty((n, 3))
+    # reset: adapt the rotational filters to the first Euler rate (beta = 0: T_S = I)
+    xr = []
+    for j in range(3):
+        a_, b_, _, _ = rot[j]
+        u0 = ws[0][j]
+        m = [[1.0 - a_[0][0], -a_[0][1]], [-a_[1][0], 1.0 - a_[1][1]]]
+        det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
+        r0, r1 = b_[0] * u0, b_[1] * u0
+        xr.append([(m[1][1] * r0 - m[0][1] * r1) / det, (-m[1][0] * r0 + m[0][0] * r1) / det])
+    xl = [[0.0, 0.0], [0.0, 0.0]]
+    phi_b = theta_b = 0.0
+    for k in range(n):
+        # Euler rates T_S(beta) w_s (guarded exactly like frames.euler_rate_matrix)
+        sf, cf = math.sin(phi_b), math.cos(phi_b)
+        ct = math.cos(theta_b)
+        ct = math.copysign(max(abs(ct), 1e-2), ct if ct != 0.0 else 1.0)
+        st = math.sin(theta_b)
+        wp, wq, wr = ws[k]
+        er = (
+            wp + (sf * st / ct) * wq + (cf * st / ct) * wr,
+            cf * wq - sf * wr,
+            (sf / ct) * wq + (cf / ct) * wr,
+        )
+        out_a = [0.0, 0.0, 0.0]
+        out_r = [0.0, 0.0, 0.0]
+        for j in range(3):
+            a_, b_, c_, d_ = rot[j]
+            x0, x1 = xr[j]
+            u = er[j]
+            n0 = a_[0][0] * x0 + a_[0][1] * x1 + b_[0] * u
+            n1 = a_[1][0] * x0 + a_[1][1] * x1 + b_[1] * u
+            xr[j] = [n0, n1]
+            out_a[j] = c_[0][0] * n0 + c_[0][1] * n1 + d_[0] * u
+            out_r[j] = c_[1][0] * n0 + c_[1][1] * n1 + d_[1] * u
+        tl_a = [0.0, 0.0]
+        tl_r = [0.0, 0.0]
+        for j in range(2):
+            a_, b_ = tilt[j]
+            o0, o1 = xl[j]
+            u = tt[k][j]
+            new0 = a_[0][0] * o0 + a_[0][1] * o1 + b_[0] * u
+            new1 = a_[1][0] * o0 + a_[1][1] * o1 + b_[1] * u
+            r = r_lim[j]
+            dv = dv_lim[j]
+            v = min(r, max(-r, min(o1 + dv, max(o1 - dv, new1))))
+            if v != new1:
+                new0 = o0 + 0.5 * (o1 + v) * dt_s
+                new1 = v
+            sm = r * dt_s
+            new0 = o0 + min(sm, max(-sm, new0 - o0))
+            xl[j] = [new0, new1]
+            tl_a[j], tl_r[j] = new0, new1
+        a_roll = out_a[0] + tl_a[1]
+        a_pitch = out_a[1] + tl_a[0]
+        a_yaw = out_a[2]
+        ang_raw[k] = (a_roll, a_pitch, a_yaw)
+        rate_raw[k] = (out_r[0] + tl_r[1], out_r[1] + tl_r[0], out_r[2])
+        # limited angles -> beta of the next step (identity inside the knee)
+        lim = []
+        for j, x in enumerate((a_roll, a_pitch, a_yaw)):
+            bound = hi_a[j] if x >= 0.0 else -lo_a[j]
+            c = knee * bound
+            mag = abs(x)
+            if mag > c:
+                wk = bound - c
+                y = math.copysign(c + wk * math.tanh((mag - c) / wk), x if x != 0 else 1.0)
+                x = min(hi_a[j], max(lo_a[j], y))
+            lim.append(x)
+        ang_lim[k] = lim
+        phi_b, theta_b = lim[0], lim[1]  # yaw does not enter T_S
+
+    # --- platform attitude seen by step k: the limited angles of step k-1 (0 at reset) ------
+    beta_prev = np.vstack([np.zeros((1, 3)), ang_lim[:-1]])
+    a_i = np.einsum("kij,kj->ki", euler_to_matrix(beta_prev), f_s) + _G_FIXED
+    trans = np.empty((n, 3, 3))
+    for j in range(3):
+        trans[:, j, :] = _lsim_zero_dc(filt.trans_d[j], a_i[:, j])
+    rate_prev = np.vstack([np.zeros((1, 3)), rate_raw[:-1]])
+    ang_acc = (rate_raw - rate_prev) / dt_s
+    x = np.hstack([trans[:, :, 0], ang_raw])
+    v = np.hstack([trans[:, :, 1], rate_raw])
+    a = np.hstack([trans[:, :, 2], ang_acc])
+    return soft_limit(x, v, a, limits.pos_min, limits.pos_max, knee)
+
+
+# --------------------------------------------------------------------------------------------
+# Commanded motion at the head, perception, score
+# --------------------------------------------------------------------------------------------
+def head_motion(
+    pose: F64, vel: F64, acc: F64, dt_s: float, head_m: F64 = HEAD_OFFSET_AIRCRAFT_M
+) -> tuple[F64, F64]:
+    """Specific force and body rate at the head for a commanded pose trajectory.
+
+    Exact rigid-body kinematics of the command, sampled like the closed loop: sample ``k`` is
+    the state commanded by row ``k - 1`` (row ``k`` is the pose for ``t_k + dt``); sample 0 is
+    the parked platform at rest. The head's lever-arm acceleration is the second difference of
+    ``R(euler) head_m`` (m/s^2).
+
+    Returns
+    -------
+    f_mps2, omega_rad_s : ndarray (N, 3)
+        Head specific force and body rates, aircraft axes.
+    """
+    n = pose.shape[0]
+    p = np.vstack([np.zeros((1, 6)), pose[:-1]])
+    v = np.vstack([np.zeros((1, 6)), vel[:-1]])
+    a = np.vstack([np.zeros((1, 6)), acc[:-1]])
+    r = euler_to_matrix(p[:, 3:])
+    lever = r @ head_m  # (N, 3), fixed frame
+    lever_acc = np.zeros((n, 3))
+    if n > 2:  # central second difference; the two end samples get none
+        lever_acc[1:-1] = (lever[2:] - 2.0 * lever[1:-1] + lever[:-2]) / (dt_s * dt_s)
+    a_head = a[:, :3] + lever_acc
+    f = np.einsum("kji,kj->ki", r, a_head - _G_FIXED)
+    phi, theta = p[:, 3], p[:, 4]
+    dphi, dth, dpsi = v[:, 3], v[:, 4], v[:, 5]
+    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+    om = np.column_stack([dphi - st * dpsi, cf * dth + sf * ct * dpsi, -sf * dth + cf * ct * dpsi])
+    return f, om
+
+
+@dataclass(frozen=True)
+class ScenarioData:
+    """One scenario prepared for fast evaluation.
+
+    Attributes
+    ----------
+    name : str
+    dt_s : float
+    f_mps2, omega_rad_s : ndarray (N, 3)
+        Aircraft cues at the washout rate.
+    reference : ndarray (N, 6)
+        Perceived aircraft motion (absolute, adapted), as in the closed loop.
+    """
+
+    name: str
+    dt_s: float
+    f_mps2: F64
+    omega_rad_s: F64
+    reference: F64
+
+    @staticmethod
+    def from_cues(cues: Any, dt_s: float = 0.01) -> ScenarioData:
+        """From :class:`~stewart_twin.cues.AircraftCues` uniform at ``dt_s``."""
+        f = np.array(cues.f_mps2, dtype=float)
+        w = np.array(cues.omega_rad_s, dtype=float)
+        return ScenarioData(cues.name, dt_s, f, w, perceive(f, w, dt_s).all6)
+
+    @property
+    def ref_rms(self) -> F64:
+        """RMS deviation of the perceived reference from rest, per channel (6,)."""
+        return np.sqrt(np.mean((self.reference - perceived_rest()) ** 2, axis=0))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Fast-path result of one parameter set on one scenario.
+
+    Attributes
+    ----------
+    score : float
+        The overall score (:func:`stewart_twin.perception.scoring.score_from_rms`, as in the closed
+        loop).
+    channel_score : ndarray (6,)
+        Per-channel terms of the score (surge ... yaw).
+    leg_min_m, leg_max_m : float
+        Extremes of the exact-IK leg lengths of the commands (m).
+    rod_excess_m : float
+        Largest excursion beyond ``[rod_min + margin, rod_max - margin]`` (m; 0 if none).
+    """
+
+    score: float
+    channel_score: F64
+    leg_min_m: float
+    leg_max_m: float
+    rod_excess_m: float
+
+
+def evaluate(
+    params: ClassicalParams,
+    data: ScenarioData,
+    rod_margin_m: float = ROD_MARGIN_M,
+    filters: ClassicalFilters | None = None,
+) -> Evaluation:
+    """Fast-path score and rod check of ``params`` on one scenario (see module docstring)."""
+    pose, vel, acc = classical_commands(
+        params, data.f_mps2, data.omega_rad_s, data.dt_s, filters=filters
+    )
+    f, om = head_motion(pose, vel, acc, data.dt_s)
+    per = perceive(f, om, data.dt_s).all6
+    err = per - data.reference
+    _, ch = score_from_rms(np.sqrt(np.mean(err * err, axis=0)), data.ref_rms)
+    ll = leg_lengths(pose)
+    lo, hi = GEOMETRY.rod_min_m + rod_margin_m, GEOMETRY.rod_max_m - rod_margin_m
+    lmin, lmax = float(ll.min()), float(ll.max())
+    excess = max(0.0, lo - lmin, lmax - hi)
+    if not np.all(np.isfinite(ch)):
+        ch = np.full(6, np.inf)
+    return Evaluation(float(np.mean(ch)), ch, lmin, lmax, excess)
+
+
+def params_from_vector(x: Sequence[float], base: ClassicalParams | None = None) -> ClassicalParams:
+    """:class:`ClassicalParams` with the :data:`TUNED_BOUNDS` fields set from ``x``."""
+    return dataclasses.replace(
+        base or ClassicalParams(), **{k: float(v) for k, v in zip(TUNED_BOUNDS, x, strict=True)}
+    )
+
+
+def vector_from_params(p: ClassicalParams) -> F64:
+    """The :data:`TUNED_BOUNDS` fields of ``p`` as a vector (clipped into the bounds)."""
+    lo = np.array([b[0] for b in TUNED_BOUNDS.values()])
+    hi = np.array([b[1] for b in TUNED_BOUNDS.values()])
+    return np.clip(np.array([getattr(p, k) for k in TUNED_BOUNDS]), lo, hi)
+
+
+_WORKER_DATA: list[ScenarioData] = []
+
+
+def _init_worker(data: list[ScenarioData]) -> None:
+    global _WORKER_DATA
+    _WORKER_DATA = data
+
+
+def objective(x: Sequence[float], data: Sequence[ScenarioData] | None = None) -> float:
+    """Mean fast-path score over the scenarios; a penalty when infeasible.
+
+    Infeasible: a direct channel below the gain floor (:data:`GAIN_FLOOR_FRACTION`,
+    ``PENALTY + 100 * deficit``) or a rod excess (``PENALTY + 100 * excess_m``).
+    """
+    scen = _WORKER_DATA if data is None else data
+    try:
+        p = params_from_vector(x)
+    except ValueError:
+        return 2.0 * PENALTY
+    deficit = gain_deficit(p)
+    if deficit > 0.0:
+        return PENALTY + 100.0 * deficit
+    filt = ClassicalFilters.build(p, scen[0].dt_s)
+    evs = [evaluate(p, d, filters=filt if d.dt_s == scen[0].dt_s else None) for d in scen]
+    excess = max(e.rod_excess_m for e in evs)
+    if excess > 0.0:
+        return PENALTY + 100.0 * excess
+    s = float(np.mean([e.score for e in evs]))
+    return s if math.isfinite(s) else 2.0 * PENALTY
+
+
+def _objective_worker(x: Sequence[float]) -> float:
+    return objective(x)
+
+
+# --------------------------------------------------------------------------------------------
+# The tuning run
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TuneResult:
+    """Outcome of :func:`tune`.
+
+    Attributes
+    ----------
+    params : ClassicalParams
+        The winner.
+    objective : float
+        Its mean fast-path score (feasible) or penalty.
+    default_objective : float
+        The literature defaults' value of the same objective.
+    n_evaluations : int
+    wall_s : float
+    settings : dict
+        Seed, population, iterations, workers.
+    """
+
+    params: ClassicalParams
+    objective: float
+    default_objective: float
+    n_evaluations: int
+    wall_s: float
+    settings: dict[str, Any]
+
+
+def load_faa_data(dt_s: float = 0.01) -> list[ScenarioData]:
+    """The four FAA scenarios flown (JSBSim) and prepared for evaluation."""
+    from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
+
+    return [
+        ScenarioData.from_cues(scenario_cues(resolve_scenario(n), dt_s=dt_s), dt_s)
+        for n in FAA_SCENARIOS
+    ]
+
+
+def _bounds_arrays() -> tuple[F64, F64]:
+    lo = np.array([b[0] for b in TUNED_BOUNDS.values()])
+    hi = np.array([b[1] for b in TUNED_BOUNDS.values()])
+    return lo, hi
+
+
+def pattern_search(
+    evaluate_batch: Callable[[list[F64]], list[float]],
+    x0: F64,
+    lo: F64,
+    hi: F64,
+    step0: float = 0.2,
+    min_step: float = 0.01,
+    max_sweeps: int = 12,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[F64, float, int]:
+    """Deterministic compass search with combined moves, in bound-normalised coordinates.
+
+    Each sweep polls ``x +- step * (hi - lo)`` along every coordinate (clipped into the bounds)
+    as one parallel batch, then also evaluates the *combined* move (every coordinate moved in
+    its improving direction, which pays off because the channels are nearly separable). The
+    best improving point is accepted; without improvement the step halves. Stops after
+    ``max_sweeps`` sweeps or when the step falls below ``min_step``.
+
+    Returns
+    -------
+    (x_best, f_best, n_evaluations)
+    """
+    span = hi - lo
+    x = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    f = evaluate_batch([x])[0]
+    n_eval = 1
+    step = step0
+    for sweep in range(max_sweeps):
+        if step < min_step:
+            break
+        polls: list[F64] = []
+        for i in range(x.size):
+            for sgn in (1.0, -1.0):
+                y = x.copy()
+                y[i] = np.clip(y[i] + sgn * step * span[i], lo[i], hi[i])
+                polls.append(y)
+        vals = evaluate_batch(polls)
+        n_eval += len(polls)
+        comb = x.copy()
+        for i in range(x.size):
+            fp, fm = vals[2 * i], vals[2 * i + 1]
+            if min(fp, fm) < f:
+                comb[i] = polls[2 * i if fp <= fm else 2 * i + 1][i]
+        cand, cval = polls, vals
+        if not np.array_equal(comb, x):
+            fc = evaluate_batch([comb])[0]
+            n_eval += 1
+            cand, cval = polls + [comb], vals + [fc]
+        j = int(np.argmin(cval))
+        if cval[j] < f:
+            x, f = cand[j].copy(), float(cval[j])
+        else:
+            step *= 0.5
+        if progress is not None:
+            progress(f"sweep {sweep + 1}/{max_sweeps}: best {f:.4f}, step {step:.3f}")
+    return x, f, n_eval
+
+
+def tune(
+    data: list[ScenarioData],
+    seed: int = 8,
+    popsize: int = 2,
+    maxiter: int = 12,
+    workers: int = 2,
+    progress: Callable[[str], None] | None = None,
+    method: str = "pattern",
+) -> TuneResult:
+    """Tune :data:`TUNED_BOUNDS` on the fast path, starting from the literature defaults.
+
+    Parameters
+    ----------
+    data : list of ScenarioData
+    seed : int
+        Seed of differential evolution (``method="de"``); the pattern search is deterministic.
+        Same inputs -> same result, whatever ``workers``.
+    popsize : int
+        DE population = ``popsize * len(TUNED_BOUNDS)``.
+    maxiter : int
+        Pattern-search sweeps or DE generations.
+    workers : int
+        Parallel processes (1 = serial).
+    progress : callable, optional
+        Called with one line per sweep / generation.
+    method : str
+        ``"pattern"`` (default: compass search from the defaults, :func:`pattern_search`) or
+        ``"de"`` (:func:`scipy.optimize.differential_evolution`, defaults injected as ``x0``).
+    """
+    from scipy.optimize import differential_evolution
+
+    if method not in ("pattern", "de"):
+        raise ValueError(f"tune: method must be 'pattern' or 'de', got {method!r}")
+    t0 = time.perf_counter()
+    lo, hi = _bounds_arrays()
+    x0 = vector_from_params(ClassicalParams())
+    default_obj = objective(x0, data)
+    gen = [0]
+
+    def cb(intermediate_result: Any) -> None:
+        gen[0] += 1
+        if progress is not None:
+            progress(
+                f"generation {gen[0]}/{maxiter}: best {intermediate_result.fun:.4f} "
+                f"(defaults {default_obj:.4f}), {time.perf_counter() - t0:.0f} s"
+            )
+
+    pool = None
+    try:
+        if workers > 1:
+            ctx = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
+            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(data,))
+            mapper: Callable[..., Any] = pool.map
+        else:
+            _init_worker(data)
+            mapper = map
+        if method == "pattern":
+
+            def batch(xs: list[F64]) -> list[float]:
+                return [float(v) for v in mapper(_objective_worker, xs)]
+
+            def prog(msg: str) -> None:
+                if progress is not None:
+                    progress(
+                        f"{msg} (defaults {default_obj:.4f}), {time.perf_counter() - t0:.0f} s"
+                    )
+
+            xb, fb, nfev = pattern_search(batch, x0, lo, hi, max_sweeps=maxiter, progress=prog)
+        else:
+            res = differential_evolution(
+                _objective_worker,
+                list(zip(lo, hi, strict=True)),
+                strategy="best1bin",
+                maxiter=maxiter,
+                popsize=popsize,
+                tol=0.0,
+                mutation=(0.5, 1.0),
+                recombination=0.7,
+                seed=seed,
+                polish=False,
+                init="latinhypercube",
+                x0=x0,
+                updating="deferred",
+                workers=mapper,
+                callback=cb,
+            )
+            xb, fb, nfev = res.x, float(res.fun), int(res.nfev)
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    return TuneResult(
+        params=params_from_vector(xb),
+        objective=float(fb),
+        default_objective=float(default_obj),
+        n_evaluations=int(nfev),
+        wall_s=time.perf_counter() - t0,
+        settings={
+            "method": method,
+            "seed": seed,
+            "popsize": popsize,
+            "maxiter": maxiter,
+            "workers": workers,
+        },
+    )

@@ -1,0 +1,55 @@
+"""Command-line entry point ``stewart-twin``.
+
+Each subcommand is one module of this package providing ``add_arguments(parser)`` and
+``main(args) -> int``; a command imports what it needs when it runs. User errors
+(:class:`~stewart_twin.core.errors.UserError`) become one line
+on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from stewart_twin.core.errors import UserError
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "scenarios": ("stewart_twin.cli.scenarios", "list the bundled scenarios"),
+    "fly": ("stewart_twin.cli.fly", "fly a scenario in JSBSim and write its cues"),
+    "run": ("stewart_twin.cli.run", "run one scenario through one washout and the twin"),
+    "compare": ("stewart_twin.cli.compare", "run scenarios with every washout; report"),
+    "omct": ("stewart_twin.cli.omct", "ICAO objective motion cueing test of a washout"),
+    "tune": ("stewart_twin.cli.tune", "tune the classical washout on the FAA scenarios"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand that is installed."""
+    parser = argparse.ArgumentParser(prog="stewart-twin", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (module_name, help_text) in COMMANDS.items():
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(p)
+        p.set_defaults(_main=module.main)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the process exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args._main(args) or 0)
+    except UserError as exc:
+        print(f"stewart-twin {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"stewart-twin {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

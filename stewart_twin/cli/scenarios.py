@@ -1,0 +1,34 @@
+"""``stewart-twin scenarios``: list the bundled scenarios."""
+
+from __future__ import annotations
+
+import argparse
+
+from stewart_twin.cues.scenario import list_scenarios, load_scenario
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """No options: one line per bundled scenario."""
+    parser.add_argument(
+        "--paths", action="store_true", help="print the TOML paths instead of the summary"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    """Print name, upset, source, entry, duration and description of every bundled scenario."""
+    paths = list_scenarios()
+    if args.paths:
+        for p in paths:
+            print(p)
+        return 0
+    print(f"{'name':<16} {'upset':<15} {'source':<7} {'entry':<7} {'duration':>8}  description")
+    for p in paths:
+        s = load_scenario(p)
+        dur = s.effective_duration_s
+        dur_txt = f"{dur:g} s" if dur is not None else "file"
+        entry = s.entry_mode if s.source == "jsbsim" else "-"
+        print(
+            f"{s.name:<16} {s.upset or '-':<15} {s.source:<7} {entry:<7} {dur_txt:>8}  "
+            f"{s.description}"
+        )
+    return 0

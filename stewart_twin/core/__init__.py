@@ -1,0 +1,1 @@
+"""Foundations every other part may import: frames and units, limits, errors, constants, files."""

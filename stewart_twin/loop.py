@@ -1,0 +1,873 @@
+"""The closed loop, in one place: cues -> washout -> legs -> MuJoCo twin -> head IMU -> score.
+
+Data flow of :func:`run_closed_loop`
+------------------------------------
+1. Aircraft cues (uniform at the washout rate, 100 Hz default) are perceived with the
+   vestibular model: the *reference* (:func:`stewart_twin.perception.vestibular.perceive`, adapted).
+2. Each washout period ``k`` the washout gets cue sample ``k`` and returns a pose command.
+3. :class:`LegStage` (the single place where a pose becomes leg commands; the safety layer of
+   :mod:`stewart_twin.platform.safety` sits inside it when installed) turns it into leg lengths and
+   leg
+   velocities via inverse kinematics and the pose-rate Jacobian.
+4. Between washout samples the twin runs at its own rate (1 kHz) in one ``step(m)`` call: the
+   twin extrapolates the leg-length set-point with the commanded leg velocity,
+   ``l(t_k + tau) = l_k + v_k tau``, and feeds the velocity forward, so the servo sees a ramp
+   rather than a 100 Hz staircase (no per-1 kHz-step Python in this loop).
+5. The twin's head IMU (specific force and body rate, aircraft axes) is sampled at the washout
+   instants: ``sim[k]`` is the state at ``t_k``, i.e. before command ``k`` acts (the command is
+   computed from the cue at ``t_k`` and applied over ``[t_k, t_k + dt)``).
+6. The measured head motion is perceived with the same vestibular model (the *perceived
+   simulator*) and scored against the reference (:mod:`stewart_twin.perception.scoring`).
+
+Commanded leg limits are checked on the 1 kHz set-point trace ``l_k + v_k tau``; measured legs,
+actuator forces and the closed-chain error at the washout instants (100 Hz).
+
+Engage and park: the safety layer ramps the washout's authority in over its ``engage_ramp_s``
+from the parked neutral pose. After the last cue sample the loop calls ``begin_park()`` and
+keeps stepping the layer (no command: the washout is not stepped, the layer ignores commands
+while parking) and the twin until the layer reports ``is_parked``: a raised-cosine ramp from
+the pose the platform actually holds, at most half the Table 1 thresholds. This tail is not
+scored and not in ``timeseries.csv`` (one row per cue sample); it is in the leg-limit, force
+and saturation metrics, and summarised in ``metrics.json["park"]`` (parked, duration, peak head
+rate over the Table 1 threshold after the tail's first second, which still carries the run's
+own motion). ``safety`` holds episodes per intervention kind (plus ``actuator_saturation``:
+washout-rate samples with an actuator at >= 99.9 % of its forcerange, and
+``washout_exception`` if any), ``safety_steps_active`` the steps each was active.
+
+State fed to the MPC: by default the MPC runs on **its own prediction** of the platform state
+(the pose it commanded, integrated by its own model), not an oracle and not the twin's state.
+With ``LoopConfig(feed_measurement=True)`` a washout that has ``observe(pose, vel)`` gets the
+twin's measured pose and pose rate (:func:`measured_pose_rate`) each period instead. That is
+off by default because re-synchronising a position-command generator to the measured position
+integrates the servo's tracking error: measured on the MPC of this repository, a constant
+0.1 mm heave offset in the observation walks the commanded heave by 17 mm in 3 s, and in the
+twin (static sag about 0.03 mm, servo lag about 25 ms) zero cues drift to 0.31 m heave. The
+choice is recorded in ``metrics.json`` under ``solver.state_source``.
+
+Compute only: nothing here writes files or imports plotting or logging.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stewart_twin.core.errors import UserError
+from stewart_twin.core.limits import DOF_NAMES, TABLE4, WorkspaceLimits
+from stewart_twin.cues import AircraftCues
+from stewart_twin.cues.base import CueSample
+from stewart_twin.perception import scoring
+from stewart_twin.perception.vestibular import TABLE1, perceive
+from stewart_twin.platform import kinematics
+from stewart_twin.registry import DEFAULT_WASHOUT_DT_S, make_washout
+from stewart_twin.washout.base import PoseCommand, Washout
+
+F64 = NDArray[np.float64]
+
+# --------------------------------------------------------------------------------------------
+# Pose -> legs: the single place where the safety layer slots in
+# --------------------------------------------------------------------------------------------
+
+
+class LegCommand(NamedTuple):
+    """Leg set-points for one washout period.
+
+    Attributes
+    ----------
+    lengths_m : ndarray (6,)
+        Leg lengths (m).
+    vel_mps : ndarray (6,)
+        Leg velocities (m/s), fed forward to the servos and used to extrapolate the
+        set-point between washout samples.
+    """
+
+    lengths_m: F64
+    vel_mps: F64
+    pose: F64 | None = None
+
+
+class _SafetyLike(Protocol):
+    counters: dict[str, int]
+
+    def reset(self) -> None: ...
+
+    def step(self, cmd: PoseCommand | None) -> Any: ...
+
+
+class LegStage:
+    """Pose command -> leg command: the safety layer when installed, else plain IK.
+
+    Parameters
+    ----------
+    dt_s : float
+        Washout period (s).
+    safety : object, optional
+        A safety layer (``reset()``, ``step(cmd) -> LegCommand-like``, ``.counters``). When
+        ``None`` and ``use_safety`` is true, :class:`stewart_twin.platform.safety.SafetyLayer` is
+        used
+        if that module exists.
+    use_safety : bool
+        ``False`` forces plain inverse kinematics (for tests of the raw chain).
+    vel_limit_mps : float
+        Without a safety layer, leg velocities are clipped to this (m/s) and lengths to the rod
+        stroke, each clip counted in :attr:`counters` (``ik_rod_clip``, ``ik_vel_clip``) so a
+        run never asks the servo for the impossible.
+    """
+
+    def __init__(
+        self,
+        dt_s: float,
+        safety: _SafetyLike | None = None,
+        use_safety: bool = True,
+        vel_limit_mps: float = 1.0,
+    ) -> None:
+        self.dt_s = dt_s
+        self.vel_limit_mps = float(vel_limit_mps)
+        self._clips = {"ik_rod_clip": 0, "ik_vel_clip": 0}
+        if safety is None and use_safety:
+            try:
+                from stewart_twin.platform.safety import SafetyLayer
+            except ModuleNotFoundError as exc:
+                if exc.name != "stewart_twin.platform.safety":
+                    raise
+            else:
+                safety = SafetyLayer(dt_s=dt_s)
+        self.safety = safety
+
+    @property
+    def events(self) -> tuple[tuple[float, str], ...]:
+        """Onsets ``(t_s, kind)`` of interventions (empty without a safety layer)."""
+        if self.safety is None:
+            return ()
+        return tuple((float(t), str(k)) for t, k in getattr(self.safety, "events", ()))
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """Interventions by kind (empty without a safety layer)."""
+        if self.safety is None:
+            return {k: v for k, v in self._clips.items() if v}
+        return {str(k): int(v) for k, v in dict(self.safety.counters).items()}
+
+    @property
+    def steps_active(self) -> dict[str, int]:
+        """Steps on which each intervention was active (empty without a safety layer)."""
+        if self.safety is None:
+            return {}
+        return {str(k): int(v) for k, v in dict(getattr(self.safety, "steps_active", {})).items()}
+
+    @property
+    def can_park(self) -> bool:
+        """Whether the stage can ramp back to park (a safety layer with ``begin_park``)."""
+        return self.safety is not None and hasattr(self.safety, "begin_park")
+
+    def begin_park(self) -> None:
+        """Start the end-of-run ramp back to park (no-op without a safety layer)."""
+        if self.can_park:
+            self.safety.begin_park()  # type: ignore[union-attr]
+
+    @property
+    def is_parked(self) -> bool:
+        """At neutral and at rest (always true without a safety layer: nothing to park)."""
+        if not self.can_park:
+            return True
+        return bool(self.safety.is_parked)  # type: ignore[union-attr]
+
+    def _sample_velocity(self, out: Any) -> F64:
+        """Leg velocity *at* the sample, for the twin's forward extrapolation ``l + v tau``.
+
+        The safety layer integrates semi-implicitly, so its ``vel_mps`` is the slope of the
+        segment that *ends* at the sample, half a step behind the instantaneous velocity.
+        Extrapolating with it leaves the set-point short by ``a dt^2`` at every 100 Hz update, a
+        sawtooth proportional to leg acceleration that the head IMU sees (it inverted the OMCT
+        heave response). ``v + a dt / 2`` is the velocity of the constant-acceleration path
+        through the samples; the clip keeps it within the twin's slew limit.
+        """
+        vel = np.asarray(out.vel_mps, dtype=float)
+        acc = getattr(out, "acc_mps2", None)
+        if acc is not None:
+            vel = vel + 0.5 * self.dt_s * np.asarray(acc, dtype=float)
+        return np.clip(vel, -self.vel_limit_mps, self.vel_limit_mps)
+
+    def reset(self) -> None:
+        """Re-initialise for a new run (platform parked at neutral)."""
+        if self.safety is not None:
+            self.safety.reset()
+        self._clips = dict.fromkeys(self._clips, 0)
+
+    def step(self, cmd: PoseCommand | None) -> LegCommand:
+        """Leg command for pose command ``cmd`` (``None``: the washout produced nothing)."""
+        if self.safety is not None:
+            out = self.safety.step(cmd)
+            pose = getattr(out, "pose", None)
+            return LegCommand(
+                np.asarray(out.lengths_m, dtype=float),
+                self._sample_velocity(out),
+                None if pose is None else np.asarray(pose, dtype=float),
+            )
+        if cmd is None:
+            cmd = PoseCommand.neutral()
+        geom = kinematics.GEOMETRY
+        lengths = kinematics.leg_lengths(cmd.pose)
+        vel = kinematics.pose_rate_jacobian(cmd.pose) @ np.asarray(cmd.vel, dtype=float)
+        clipped = np.clip(lengths, geom.rod_min_m, geom.rod_max_m)
+        if np.any(clipped != lengths):
+            self._clips["ik_rod_clip"] += 1
+            vel = np.where(clipped != lengths, 0.0, vel)
+        v = np.clip(vel, -self.vel_limit_mps, self.vel_limit_mps)
+        if np.any(v != vel):
+            self._clips["ik_vel_clip"] += 1
+        return LegCommand(clipped, v, np.asarray(cmd.pose, dtype=float))
+
+
+# --------------------------------------------------------------------------------------------
+# The twin interface the loop needs (stewart_twin.platform.twin.StewartTwin implements it)
+# --------------------------------------------------------------------------------------------
+
+
+class TwinLike(Protocol):
+    """What the loop uses of :class:`stewart_twin.platform.twin.StewartTwin`."""
+
+    dt_s: float
+
+    def reset(self) -> Any: ...
+
+    def set_leg_commands(self, lengths_m: F64, vel_mps: F64 | None = None) -> None: ...
+
+    def step(self, n_steps: int = 1) -> Any: ...
+
+
+def _make_twin() -> TwinLike:
+    from stewart_twin.platform.twin import StewartTwin
+
+    return StewartTwin()
+
+
+def measured_pose_rate(reading: Any) -> F64:
+    """Pose rate (6,) of the twin from its measured leg rates: ``J_p(pose)^-1 l_dot``.
+
+    Instantaneous (no finite difference); Euler-angle rates like :class:`PoseCommand.vel`.
+    """
+    pose = np.asarray(reading.pose, dtype=float)
+    return np.linalg.solve(kinematics.pose_rate_jacobian(pose), reading.leg_vel_mps)
+
+
+def _feed_measurement(washout: Washout, reading: Any) -> bool:
+    """Give the washout the measured platform state if it accepts one (``observe``)."""
+    observe = getattr(washout, "observe", None)
+    if observe is None:
+        return False
+    observe(np.asarray(reading.pose, dtype=float), measured_pose_rate(reading))
+    return True
+
+
+# --------------------------------------------------------------------------------------------
+# Result
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Settings of the closed loop.
+
+    Attributes
+    ----------
+    washout_dt_s : float
+        Washout period (s); the cues must be uniform at this rate.
+    use_safety : bool
+        Route pose commands through the safety layer (when installed).
+    limits : WorkspaceLimits
+        Table 4 box used for the workspace-use metric.
+    settle_s : float
+        Time (s) the parked twin is held at its neutral leg lengths after reset, before the
+        run's t = 0, so the first head IMU sample is the settled 1 g rest reading (the reset
+        state is statically balanced only to about 1 m/s^2 at the head).
+    feed_measurement : bool
+        Each period, give a washout that has ``observe(pose, vel)`` (the MPC) the twin's
+        measured platform pose and pose rate before it plans; ``False`` lets it run on its own
+        prediction.
+    park : bool
+        At the end of the cue record, ramp back to park through the safety layer
+        (:meth:`stewart_twin.platform.safety.SafetyLayer.begin_park`, sub-threshold rates) and keep
+        stepping the twin until the layer reports ``is_parked``. The washout is not stepped in
+        this tail (the layer ignores commands once parking), the tail is not scored and not in
+        ``timeseries.csv``; it *is* in the leg, force and saturation metrics and summarised
+        under ``park`` in ``metrics.json``.
+    park_max_s : float
+        Longest parking tail (s); a layer not parked by then is reported ``parked: false``.
+    """
+
+    washout_dt_s: float = DEFAULT_WASHOUT_DT_S
+    use_safety: bool = True
+    limits: WorkspaceLimits = field(default_factory=lambda: TABLE4)
+    settle_s: float = 0.2
+    feed_measurement: bool = False
+    park: bool = True
+    park_max_s: float = 60.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.park_max_s) and 0.0 < self.park_max_s <= 600.0):
+            raise ValueError(
+                f"LoopConfig.park_max_s must be in (0, 600] s, got {self.park_max_s!r}"
+            )
+        if not (np.isfinite(self.settle_s) and 0.0 <= self.settle_s <= 10.0):
+            raise ValueError(f"LoopConfig.settle_s must be in [0, 10] s, got {self.settle_s!r}")
+        if not (np.isfinite(self.washout_dt_s) and 1e-4 <= self.washout_dt_s <= 0.1):
+            raise ValueError(
+                f"LoopConfig.washout_dt_s must be in [1e-4, 0.1] s, got {self.washout_dt_s!r}"
+            )
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Everything a closed-loop run computed; outputs, plots, rerun and reports only read it.
+
+    All (N, 6) arrays are sampled at the washout instants ``t_s`` in aircraft body axes,
+    columns surge/sway/heave specific force (m/s^2) then roll/pitch/yaw rate (rad/s) for
+    ``aircraft``, ``reference``, ``sim`` and ``perceived``.
+
+    Attributes
+    ----------
+    scenario, washout : str
+        Names.
+    dt_s, twin_dt_s : float
+        Washout and physics periods (s).
+    t_s : ndarray (N,)
+        Time (s).
+    aircraft : ndarray (N, 6)
+        Aircraft cues at the pilot station.
+    reference : ndarray (N, 6)
+        Perceived aircraft motion.
+    command : ndarray (N, 6)
+        Washout pose command relative to neutral (m, rad), aircraft convention.
+    leg_cmd_m, leg_m : ndarray (N, 6)
+        Commanded and measured leg lengths (m).
+    sim : ndarray (N, 6)
+        Head IMU: measured specific force and body rate.
+    perceived : ndarray (N, 6)
+        Perceived simulator motion.
+    pose_m : ndarray (N, 6)
+        Measured platform pose relative to neutral (m, rad), aircraft convention.
+    actuator_force_n : ndarray (N, 6)
+        Actuator forces at the washout instants (N).
+    metrics : dict
+        The ``metrics.json`` content (see :func:`build_metrics`).
+    safety_events : tuple of (float, str)
+        Onsets ``(t_s, kind)`` of safety-layer interventions.
+    limited_pose : ndarray (N, 6) or None
+        The pose the safety layer actually commanded (after its limits), relative to neutral.
+    """
+
+    scenario: str
+    washout: str
+    dt_s: float
+    twin_dt_s: float
+    t_s: F64
+    aircraft: F64
+    reference: F64
+    command: F64
+    leg_cmd_m: F64
+    leg_m: F64
+    sim: F64
+    perceived: F64
+    pose_m: F64
+    actuator_force_n: F64
+    metrics: dict[str, Any]
+    safety_events: tuple[tuple[float, str], ...] = ()
+    limited_pose: F64 | None = None
+
+    @property
+    def score(self) -> float:
+        """The overall score (lower is better, 0 = perfect)."""
+        return float(self.metrics["score"])
+
+
+ProgressFn = Callable[[float], None]
+"""Called with the fraction of the run done (0..1), at most every few percent."""
+
+
+def _check_uniform(cues: AircraftCues, dt_s: float) -> None:
+    d = np.diff(cues.t_s)
+    if not np.allclose(d, dt_s, rtol=1e-6, atol=1e-9):
+        raise UserError(
+            f"{cues.name}: cues must be uniformly sampled at the washout period {dt_s} s "
+            f"(got steps {d.min():.6g}..{d.max():.6g} s); resample with scenario_cues()"
+        )
+    if not (np.all(np.isfinite(cues.f_mps2)) and np.all(np.isfinite(cues.omega_rad_s))):
+        raise UserError(f"{cues.name}: non-finite cue samples")
+
+
+DEFAULT_HEAD_OFFSET_AIRCRAFT_M: F64 = np.array([0.0, 0.0, -1.0])
+"""Head position in the platform frame, aircraft axes (m), when the twin does not say."""
+
+
+def ideal_head_motion(pose: F64, dt_s: float, head_offset_aircraft_m: F64) -> F64:
+    """Head specific force and body rate (N, 6) of a platform that follows ``pose`` exactly.
+
+    Rigid-body kinematics, no dynamics: head position ``p = pose[:3] + R(euler) r_head`` in the
+    neutral-aligned aircraft frame (z down), acceleration by second-order central differences,
+    specific force ``f = R^T (a - (0, 0, g))`` (so ``(0, 0, -g)`` at rest), body rates
+    ``T_S^-1(euler) euler_dot``. This is the "perfect platform" the MuJoCo twin is compared with:
+    the difference in score is what servo lag, the closed chain and its modes cost.
+
+    Parameters
+    ----------
+    pose : ndarray (N, 6)
+        Pose relative to neutral (m, rad), aircraft convention, sampled at ``dt_s``.
+    dt_s : float
+        Sample time (s).
+    head_offset_aircraft_m : ndarray (3,)
+        Head position in the platform frame, aircraft axes (m).
+    """
+    from stewart_twin.core.frames import GRAVITY_MPS2, body_rate_matrix, euler_to_matrix
+
+    p = np.asarray(pose, dtype=float)
+    r = euler_to_matrix(p[:, 3:])
+    head = p[:, :3] + r @ np.asarray(head_offset_aircraft_m, dtype=float)
+    acc = np.gradient(np.gradient(head, dt_s, axis=0), dt_s, axis=0)
+    f = np.einsum("nji,nj->ni", r, acc - np.array([0.0, 0.0, GRAVITY_MPS2]))
+    euler_dot = np.gradient(p[:, 3:], dt_s, axis=0)
+    omega = np.stack([body_rate_matrix(e) @ ed for e, ed in zip(p[:, 3:], euler_dot, strict=True)])
+    return np.hstack([f, omega])
+
+
+def _ideal_score(pose: F64, ref: F64, dt_s: float, head_offset_aircraft_m: F64) -> float | None:
+    """Score of the perfect platform following ``pose`` (None if the pose has gaps)."""
+    if pose.shape[0] < 3 or not np.all(np.isfinite(pose)):
+        return None
+    motion = ideal_head_motion(pose, dt_s, head_offset_aircraft_m)
+    per = perceive(motion[:, :3], motion[:, 3:], dt_s).all6
+    return scoring.score_perception(ref, per, dt_s)[1]
+
+
+def _validate_cues(cues: AircraftCues) -> None:
+    """Batch screening before anything runs (the safety layer's, when installed)."""
+    try:
+        from stewart_twin.platform.safety import validate_cues
+    except ModuleNotFoundError as exc:
+        if exc.name != "stewart_twin.platform.safety":
+            raise
+        return
+    validate_cues(cues)
+
+
+def _solver_metrics(washout: Washout) -> dict[str, Any] | None:
+    """``solver`` block of metrics.json from a washout's ``stats`` (None if it has none)."""
+    stats = getattr(washout, "stats", None)
+    if stats is None:
+        return None
+    get = stats.get if isinstance(stats, dict) else lambda k, d=None: getattr(stats, k, d)
+    times = None
+    for key in ("solve_times_s", "solve_time_s", "solve_times"):
+        times = get(key, None)
+        if times is not None:
+            break
+    pct = scoring.percentiles_ms(np.asarray(times if times is not None else [], dtype=float))
+    out: dict[str, Any] = dict(pct or {"median_ms": None, "p99_ms": None, "max_ms": None})
+    fallbacks = get("fallbacks", None)
+    if fallbacks is None:
+        fallbacks = get("n_fallbacks", 0)
+    if isinstance(fallbacks, dict):
+        kinds = {str(k): int(v) for k, v in fallbacks.items()}
+        actions = [kinds[k] for k in ("shifted", "brake") if k in kinds]
+        # each fallback step takes exactly one action (shifted plan or brake)
+        out["fallbacks"] = int(sum(actions) if actions else sum(kinds.values()))
+        out["fallbacks_by_kind"] = kinds
+    else:
+        out["fallbacks"] = int(fallbacks if np.isscalar(fallbacks) else len(fallbacks))
+    step_times = get("step_times_s", None)
+    if step_times is not None and len(step_times):
+        st = scoring.percentiles_ms(np.asarray(step_times, dtype=float)) or {}
+        out["step_p99_ms"] = st.get("p99_ms")
+    for key in ("max_box_violation", "max_rod_violation_m", "max_qp_violation"):
+        v = get(key, None)
+        if v is not None:
+            out[key] = float(v)
+    return out
+
+
+SATURATION_FRACTION: float = 0.999
+"""An actuator force at or beyond this fraction of its forcerange bound counts as saturated."""
+
+
+def _saturated(force: F64, force_range: Any) -> NDArray[np.bool_]:
+    """Per sample (row of ``force``): any actuator at its force limit (none if unknown range)."""
+    if force_range is None or force.size == 0:
+        return np.zeros(len(force), dtype=bool)
+    fr = np.asarray(force_range, dtype=float).reshape(-1, 2)
+    lo, hi = SATURATION_FRACTION * fr[:, 0], SATURATION_FRACTION * fr[:, 1]
+    return ((force <= lo) | (force >= hi)).any(axis=1)
+
+
+def _saturation_onsets(
+    sat: NDArray[np.bool_], dt_s: float, t0_s: float
+) -> tuple[tuple[float, str], ...]:
+    """``(t_s, "actuator_saturation")`` at the start of each run of saturated samples."""
+    starts = np.flatnonzero(sat & ~np.concatenate([[False], sat[:-1]]))
+    return tuple((float(t0_s + k * dt_s), "actuator_saturation") for k in starts)
+
+
+def _force_margin(force: F64, force_range: Any) -> float | None:
+    """Smallest distance (N) of a sampled actuator force to its forcerange bound."""
+    if force_range is None or force.size == 0:
+        return None
+    fr = np.asarray(force_range, dtype=float).reshape(-1, 2)
+    return float(min((force - fr[:, 0]).min(), (fr[:, 1] - force).min()))
+
+
+@dataclass(frozen=True)
+class ParkTail:
+    """The end-of-run ramp back to park (after the cue record), sampled at the washout rate.
+
+    Attributes
+    ----------
+    steps : int
+        Washout periods stepped after :meth:`LegStage.begin_park`.
+    parked : bool
+        Whether the safety layer reported ``is_parked`` within ``LoopConfig.park_max_s``.
+    leg_cmd_m, leg_vel_mps, leg_m, force_n, pose_m, head_omega_rad_s : ndarray (steps, ...)
+        Commanded leg lengths and rates, and the twin's measured legs, actuator forces, pose
+        and head body rate at the start of each tail period.
+    final_pose_m : ndarray (6,)
+        Measured pose at the end of the tail (m, rad).
+    """
+
+    steps: int
+    parked: bool
+    leg_cmd_m: F64
+    leg_vel_mps: F64
+    leg_m: F64
+    force_n: F64
+    pose_m: F64
+    head_omega_rad_s: F64
+    final_pose_m: F64
+
+    def summary(self, dt_s: float) -> dict[str, Any]:
+        """The ``park`` block of ``metrics.json``."""
+        thr = TABLE1.omega_rad_s
+        k1 = min(self.steps, int(round(1.0 / dt_s)))
+        w = np.abs(self.head_omega_rad_s)
+        first = w[:k1].max(axis=0) if k1 else np.zeros(3)
+        rest = w[k1:].max(axis=0) if self.steps > k1 else np.zeros(3)
+        return {
+            "parked": bool(self.parked),
+            "duration_s": float(self.steps * dt_s),
+            "leg_speed_max_mps": float(np.abs(self.leg_vel_mps).max()) if self.steps else 0.0,
+            "head_rate_max_rad_s": [float(v) for v in rest],
+            "head_rate_max_over_threshold": float(np.max(rest / thr)),
+            "first_s_head_rate_max_over_threshold": float(np.max(first / thr)),
+            "final_pose_error_max": float(np.abs(self.final_pose_m).max()),
+        }
+
+
+def _park_tail(
+    stage: LegStage, twin: TwinLike, reading: Any, m: int, dt_s: float, cfg: LoopConfig
+) -> ParkTail | None:
+    """Ramp back to park after the cue record; ``None`` if the stage cannot park."""
+    if not stage.can_park:
+        return None
+    stage.begin_park()
+    n_max = int(round(cfg.park_max_s / dt_s))
+    rows: dict[str, list[F64]] = {k: [] for k in ("cmd", "vel", "meas", "f", "pose", "w")}
+    parked = stage.is_parked
+    while not parked and len(rows["cmd"]) < n_max:
+        rows["meas"].append(np.asarray(reading.leg_lengths_m, dtype=float))
+        rows["f"].append(np.asarray(reading.actuator_force_n, dtype=float))
+        rows["pose"].append(np.asarray(reading.pose, dtype=float))
+        rows["w"].append(np.asarray(reading.head_omega_rad_s, dtype=float))
+        legs = stage.step(None)
+        rows["cmd"].append(legs.lengths_m)
+        rows["vel"].append(legs.vel_mps)
+        twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
+        reading = twin.step(m)
+        parked = stage.is_parked
+
+    def arr(key: str, width: int) -> F64:
+        return np.array(rows[key], dtype=float).reshape(-1, width)
+
+    return ParkTail(
+        steps=len(rows["cmd"]),
+        parked=bool(parked),
+        leg_cmd_m=arr("cmd", 6),
+        leg_vel_mps=arr("vel", 6),
+        leg_m=arr("meas", 6),
+        force_n=arr("f", 6),
+        pose_m=arr("pose", 6),
+        head_omega_rad_s=arr("w", 3),
+        final_pose_m=np.asarray(reading.pose, dtype=float),
+    )
+
+
+def run_closed_loop(
+    cues: AircraftCues,
+    washout: Washout | str,
+    *,
+    config: LoopConfig | None = None,
+    twin: TwinLike | None = None,
+    leg_stage: LegStage | None = None,
+    washout_name: str | None = None,
+    progress: ProgressFn | None = None,
+) -> RunResult:
+    """Fly ``cues`` through ``washout`` and the MuJoCo twin and score the perceived mismatch.
+
+    Parameters
+    ----------
+    cues : AircraftCues
+        Aircraft cues, uniformly sampled at ``config.washout_dt_s``.
+    washout : Washout or str
+        A washout instance, or a name registered in :data:`WASHOUTS`.
+    config : LoopConfig, optional
+    twin : TwinLike, optional
+        Defaults to a fresh :class:`stewart_twin.platform.twin.StewartTwin`.
+    leg_stage : LegStage, optional
+        Defaults to the safety layer (if installed) + IK.
+    washout_name : str, optional
+        Name recorded in the metrics (default: the registry name or the class name).
+    progress : callable, optional
+        ``progress(fraction_done)``.
+
+    Returns
+    -------
+    RunResult
+
+    Raises
+    ------
+    UserError
+        Non-uniform, non-finite or implausible cues (before anything runs).
+    ValueError
+        A washout period that is not a whole number of twin steps.
+    """
+    cfg = config or LoopConfig()
+    dt = cfg.washout_dt_s
+    _check_uniform(cues, dt)
+    _validate_cues(cues)
+    if isinstance(washout, str):
+        washout_name = washout_name or washout
+        washout = make_washout(washout, cues, dt)
+    name = washout_name or type(washout).__name__
+    if abs(float(washout.dt_s) - dt) > 1e-12:
+        raise ValueError(f"washout dt_s {washout.dt_s} differs from the loop's {dt}")
+    twin = twin if twin is not None else _make_twin()
+    twin_dt = float(twin.dt_s)
+    if leg_stage is None:
+        vmax = float(np.min(getattr(twin, "slew_limit_mps", 1.0)))
+        leg_stage = LegStage(dt, use_safety=cfg.use_safety, vel_limit_mps=vmax)
+    stage = leg_stage
+    m = int(round(dt / twin_dt))
+    if m < 1 or abs(m * twin_dt - dt) > 1e-9:
+        raise ValueError(f"washout period {dt} s is not a whole number of twin steps {twin_dt} s")
+
+    wall0 = time.perf_counter()
+    n = len(cues)
+    aircraft = np.hstack([cues.f_mps2, cues.omega_rad_s])
+    ref = perceive(cues.f_mps2, cues.omega_rad_s, dt).all6
+
+    command = np.zeros((n, 6))
+    leg_cmd = np.zeros((n, 6))
+    leg_vel_cmd = np.zeros((n, 6))
+    safe_pose = np.zeros((n, 6))
+    leg_meas = np.zeros((n, 6))
+    sim = np.zeros((n, 6))
+    pose_meas = np.zeros((n, 6))
+    force = np.zeros((n, 6))
+    constraint = np.zeros(n)
+
+    reading = twin.reset()
+    n_settle = int(round(cfg.settle_s / twin_dt))
+    if n_settle > 0:
+        twin.set_leg_commands(reading.leg_lengths_m, np.zeros(6))
+        reading = twin.step(n_settle)
+    stage.reset()
+    washout.reset(cues.sample(0))
+    measured_state = False
+    washout_errors = 0
+    first_washout_error: str | None = None
+    washout_failing = False
+    extra_events: list[tuple[float, str]] = []  # onsets of washout exceptions, saturation
+    next_report = 0.0
+    f_all, w_all, t_all = cues.f_mps2, cues.omega_rad_s, cues.t_s
+    for k in range(n):
+        # sample the head at t_k (the state before command k acts)
+        sim[k, :3] = reading.head_f_mps2
+        sim[k, 3:] = reading.head_omega_rad_s
+        leg_meas[k] = reading.leg_lengths_m
+        pose_meas[k] = reading.pose
+        force[k] = reading.actuator_force_n
+        constraint[k] = reading.constraint_violation_m
+        if cfg.feed_measurement and k > 0:
+            measured_state = _feed_measurement(washout, reading) or measured_state
+        try:
+            cmd: PoseCommand | None = washout.step(CueSample(float(t_all[k]), f_all[k], w_all[k]))
+        except Exception as exc:  # a failing washout must not stop the platform uncontrolled
+            cmd = None
+            washout_errors += 1
+            first_washout_error = first_washout_error or f"t = {t_all[k]:.3f} s: {exc!r}"
+            if not washout_failing:
+                extra_events.append((float(t_all[k]), "washout_exception"))
+            washout_failing = True
+        else:
+            washout_failing = False
+        command[k] = cmd.pose if cmd is not None else np.nan  # NaN row: no command
+        legs = stage.step(cmd)
+        leg_cmd[k] = legs.lengths_m
+        safe_pose[k] = legs.pose if legs.pose is not None else command[k]
+        leg_vel_cmd[k] = legs.vel_mps
+        # the twin extrapolates the set-point at the commanded velocity every physics step
+        twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
+        reading = twin.step(m)
+        if progress is not None and k >= next_report * n:
+            progress(k / n)
+            next_report += 0.05
+    park = _park_tail(stage, twin, reading, m, dt, cfg) if cfg.park else None
+    if progress is not None:
+        progress(1.0)
+    # the 1 kHz set-point trace the leg stage asked for: l_k + v_k tau, tau in [0, dt)
+    # (cue record and parking tail: the platform must stay inside its limits in both)
+    taus = np.arange(m) * twin_dt
+    all_cmd, all_vel = leg_cmd, leg_vel_cmd
+    all_meas, all_force = leg_meas, force
+    if park is not None and park.steps:
+        all_cmd = np.vstack([leg_cmd, park.leg_cmd_m])
+        all_vel = np.vstack([leg_vel_cmd, park.leg_vel_mps])
+        all_meas = np.vstack([leg_meas, park.leg_m])
+        all_force = np.vstack([force, park.force_n])
+    leg_cmd_fast = (all_cmd[:, None, :] + taus[None, :, None] * all_vel[:, None, :]).reshape(-1, 6)
+
+    per = perceive(sim[:, :3], sim[:, 3:], dt).all6
+    head_a = np.asarray(getattr(twin, "head_offset_aircraft_m", DEFAULT_HEAD_OFFSET_AIRCRAFT_M))
+    ideal = {
+        "command": _ideal_score(command, ref, dt, head_a),
+        "limited": _ideal_score(safe_pose, ref, dt, head_a),
+    }
+    wall_s = time.perf_counter() - wall0
+    metrics = build_metrics(
+        scenario=cues.name,
+        washout=name,
+        dt_s=dt,
+        t_s=cues.t_s,
+        reference=ref,
+        perceived=per,
+        pose_m=pose_meas,
+        leg_cmd_fast=leg_cmd_fast,
+        leg_meas=all_meas,
+        force=all_force,
+        constraint=constraint,
+        solver=_solver_metrics(washout),
+        safety=stage.counters,
+        wall_s=wall_s,
+        limits=cfg.limits,
+    )
+    metrics["safety_steps_active"] = stage.steps_active
+    force_range = getattr(twin, "force_range_n", None)
+    saturated = _saturated(all_force, force_range)
+    metrics["safety"]["actuator_saturation"] = int(np.count_nonzero(saturated))
+    metrics["actuator_force_margin_n"] = _force_margin(all_force, force_range)
+    metrics["park"] = park.summary(dt) if park is not None else None
+    budget = getattr(getattr(washout, "params", None), "time_budget_s", None)
+    metrics["ideal_platform"] = {
+        "score_command": ideal["command"],
+        "score_limited": ideal["limited"],
+        "twin_cost": float(metrics["score"] - ideal["limited"])
+        if ideal["limited"] is not None
+        else None,
+    }
+    if metrics["solver"] is not None:
+        metrics["solver"]["state_source"] = "measured" if measured_state else "own prediction"
+        # a wall-clock budget makes a fallback (and so the run) depend on machine load
+        metrics["solver"]["time_budget_s"] = budget
+        metrics["solver"]["deterministic"] = budget is None
+    if washout_errors:
+        metrics["safety"]["washout_exception"] = washout_errors
+        metrics["washout_first_error"] = first_washout_error
+    return RunResult(
+        scenario=cues.name,
+        washout=name,
+        dt_s=dt,
+        twin_dt_s=twin_dt,
+        t_s=np.asarray(cues.t_s, dtype=float),
+        aircraft=aircraft,
+        reference=ref,
+        command=command,
+        leg_cmd_m=leg_cmd,
+        leg_m=leg_meas,
+        sim=sim,
+        perceived=per,
+        pose_m=pose_meas,
+        actuator_force_n=force,
+        metrics=metrics,
+        safety_events=tuple(
+            sorted(
+                stage.events + tuple(extra_events) + _saturation_onsets(saturated, dt, t_all[0]),
+                key=lambda e: e[0],
+            )
+        ),
+        limited_pose=safe_pose,
+    )
+
+
+def build_metrics(
+    *,
+    scenario: str,
+    washout: str,
+    dt_s: float,
+    t_s: F64,
+    reference: F64,
+    perceived: F64,
+    pose_m: F64,
+    leg_cmd_fast: F64,
+    leg_meas: F64,
+    force: F64,
+    constraint: F64,
+    solver: dict[str, Any] | None,
+    safety: dict[str, int],
+    wall_s: float,
+    limits: WorkspaceLimits = TABLE4,
+) -> dict[str, Any]:
+    """The ``metrics.json`` mapping (documented keys; JSON-ready floats, ``None`` = null).
+
+    ``legs.min_m`` / ``legs.max_m`` are the extremes of commanded and measured leg lengths
+    together (the per-source extremes are in ``cmd_min_m`` ... ``measured_max_m``);
+    ``violations_cmd`` counts 1 kHz set-points and ``violations_measured`` washout-rate samples
+    with any leg outside the rod stroke; ``margin_m`` is the smallest distance of a measured leg
+    to a rod limit (negative when violated). ``workspace`` is the peak use of the Table 4 box
+    per axis by the *measured* pose, as a fraction of the limit on the side reached.
+    """
+    channels, score = scoring.score_perception(reference, perceived, dt_s, TABLE1)
+    lo, hi = kinematics.GEOMETRY.rod_min_m, kinematics.GEOMETRY.rod_max_m
+    out_cmd = (leg_cmd_fast < lo) | (leg_cmd_fast > hi)
+    out_meas = (leg_meas < lo) | (leg_meas > hi)
+    duration = float(t_s[-1] - t_s[0] + dt_s)
+    ws = scoring.workspace_fraction(pose_m, limits.pos_min, limits.pos_max)
+    return {
+        "scenario": scenario,
+        "washout": washout,
+        "channels": {k: v.as_dict() for k, v in channels.items()},
+        "score": score,
+        "score_null": scoring.null_score(reference, TABLE1),
+        "score_thresholds": scoring.threshold_score(channels, TABLE1),
+        "legs": {
+            "min_m": float(min(leg_cmd_fast.min(), leg_meas.min())),
+            "max_m": float(max(leg_cmd_fast.max(), leg_meas.max())),
+            "violations_cmd": int(np.count_nonzero(out_cmd.any(axis=1))),
+            "violations_measured": int(np.count_nonzero(out_meas.any(axis=1))),
+            "cmd_min_m": float(leg_cmd_fast.min()),
+            "cmd_max_m": float(leg_cmd_fast.max()),
+            "measured_min_m": float(leg_meas.min()),
+            "measured_max_m": float(leg_meas.max()),
+            "margin_m": float(min(leg_meas.min() - lo, hi - leg_meas.max())),
+            "rod_min_m": lo,
+            "rod_max_m": hi,
+        },
+        "workspace": {name: float(ws[i]) for i, name in enumerate(DOF_NAMES)},
+        "actuator_force_max_n": float(np.max(np.abs(force))),
+        "constraint_violation_max_m": float(np.max(constraint)),
+        "solver": solver,
+        "safety": dict(safety),
+        "duration_s": duration,
+        "wall_s": float(wall_s),
+        "realtime_factor": float(duration / wall_s) if wall_s > 0 else None,
+    }

@@ -1,0 +1,1 @@
+"""How a pilot perceives motion: the vestibular model (eqs 16-21) and the score built on it."""

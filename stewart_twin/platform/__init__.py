@@ -1,0 +1,1 @@
+"""The motion base: inverse/forward kinematics, the safety layer and the MuJoCo twin."""

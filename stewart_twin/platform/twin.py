@@ -1,0 +1,442 @@
+"""MuJoCo twin of the motion base: leg-length commands in, measured legs/pose/head IMU out.
+
+The model is ``models/scene.xml`` (which includes ``models/stewart.xml``): a 6-UPS closed chain
+with position/velocity servo actuators (mujoco ``pid``, inputs ``pos vel ff``). This module is the
+boundary where MuJoCo's world frame (x fwd, y left, z up) is converted to the project's aircraft
+convention (x fwd, y right, z down) via :mod:`stewart_twin.core.frames`.
+
+Timing
+------
+Physics runs at ``dt_s`` (1 ms). Leg commands are typically updated at 100 Hz. Between updates
+the servo setpoints are interpolated every physics step, as a motion controller's interpolator
+does: the position setpoint follows ``p + v tau + a tau^2 / 2 + j tau^3 / 6`` from the last
+command (``a`` and ``j`` estimated from consecutive velocity commands), and a new command is
+handed over with a C1 cubic blend over ``command_blend_s`` instead of jumping. Without this a
+100 Hz command stream either lags 5 ms (zero-order hold) or, with a first-order hold, makes 100 Hz
+force ripple of several m/s^2 at the head. After ``mj_step`` MuJoCo's sensordata and ``xpos``
+describe the state *before* the step while ``qpos``/``time`` are after it;
+:meth:`StewartTwin.step` therefore calls ``mj_forward`` once after its last substep (with the
+setpoints for the new time already applied) so that every field of the returned
+:class:`TwinReading` refers to ``t_s`` and the reported acceleration is the one the next step
+integrates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stewart_twin.core.errors import SimulationError
+from stewart_twin.core.frames import FLIP, matrix_to_euler
+from stewart_twin.core.resources import MODELS_DIR
+from stewart_twin.platform.kinematics import GEOMETRY
+
+F64 = NDArray[np.float64]
+
+N_LEGS = 6
+LEG_ACTUATORS: tuple[str, ...] = tuple(f"leg_{i}" for i in range(1, N_LEGS + 1))
+"""Actuator names, in leg order (same order as the kinematics' b_i / q_i)."""
+
+HEAD_OFFSET_M: F64 = np.array([0.0, 0.0, 1.0])
+"""Default pilot-head (IMU site) position in the platform frame, MuJoCo axes (x fwd, y left,
+z up): 1.0 m above the centre of the platform joint plane (m). Matches ``head_imu`` in
+``models/stewart.xml``."""
+HEAD_OFFSET_M.setflags(write=False)
+
+HEAD_OFFSET_AIRCRAFT_M: F64 = FLIP @ HEAD_OFFSET_M
+"""The same default head offset in the platform frame, aircraft axes (z down): (0, 0, -1.0) m."""
+HEAD_OFFSET_AIRCRAFT_M.setflags(write=False)
+
+DEFAULT_MODEL: Path = MODELS_DIR / "scene.xml"
+
+_CONSTRAINT_FAIL_M = 0.01  # a closed-chain error above this means the simulation broke
+
+
+@dataclass(frozen=True)
+class TwinReading:
+    """Measured state of the twin at one instant (all fields refer to ``t_s``).
+
+    Attributes
+    ----------
+    t_s : float
+        Simulation time (s).
+    leg_lengths_m : ndarray (6,)
+        Joint-to-joint leg lengths (slide joint positions) (m).
+    leg_vel_mps : ndarray (6,)
+        Leg extension rates (m/s).
+    pose : ndarray (6,)
+        Platform frame pose relative to neutral, aircraft convention ``[x, y, z, roll, pitch,
+        yaw]`` (m, rad), from the platform body frame (``xbody``, not its CoM).
+    head_f_mps2 : ndarray (3,)
+        Accelerometer (specific force) at the head, head frame, aircraft axes (m/s^2); at rest
+        ``(0, 0, -g)``.
+    head_omega_rad_s : ndarray (3,)
+        Gyro at the head, body rates p, q, r, aircraft axes (rad/s).
+    actuator_force_n : ndarray (6,)
+        Actuator forces along the legs, positive extending (N).
+    constraint_violation_m : float
+        Largest rod-tip to platform-joint distance of the six equality connects (m).
+    """
+
+    t_s: float
+    leg_lengths_m: F64
+    leg_vel_mps: F64
+    pose: F64
+    head_f_mps2: F64
+    head_omega_rad_s: F64
+    actuator_force_n: F64
+    constraint_violation_m: float
+
+
+class StewartTwin:
+    """Closed-chain MuJoCo twin of the Stewart platform.
+
+    Parameters
+    ----------
+    model_path : Path, optional
+        MJCF file (default ``models/scene.xml``).
+    head_offset_m : array_like (3,), optional
+        Head/IMU site position in the platform frame, MuJoCo axes (x fwd, y left, z up) (m);
+        default :data:`HEAD_OFFSET_M`.
+    command_blend_s : float
+        Command hand-over time (s), default 0.01 (one 100 Hz command period). A new command does
+        not jump the servo setpoints: they follow a cubic Hermite from the setpoint (position and
+        velocity) in force to the new command's trajectory ``p + v (t - t_cmd)``, which they join
+        after ``command_blend_s`` and then follow exactly. This removes the 100 Hz force ripple a
+        jumping setpoint causes (about 4 m/s^2 spikes at the head) without adding lag. Values
+        ``<= dt_s`` disable blending (setpoints jump; use when commanding every physics step).
+
+    Attributes
+    ----------
+    dt_s : float
+        Physics timestep (s).
+    head_offset_m : ndarray (3,)
+        Head site offset in the platform frame, MuJoCo axes (m).
+    head_offset_aircraft_m : ndarray (3,)
+        The same offset in aircraft axes (z down) (m).
+    force_range_n : ndarray (6, 2)
+        Actuator force limits per leg (N).
+    slew_limit_mps : ndarray (6,)
+        Leg velocity limit: the servo's position-setpoint slew rate (m/s). Velocity commands are
+        checked against it.
+    leg_range_m : ndarray (6, 2)
+        Leg-length command range (m) (the 1.3-1.9 m stroke).
+    static_force_n : ndarray (6,)
+        Force feed-forward of the ``home`` keyframe: the static hold forces at neutral (N).
+    """
+
+    def __init__(
+        self,
+        model_path: Path | None = None,
+        head_offset_m: ArrayLike | None = None,
+        command_blend_s: float = 0.01,
+    ):
+        path = Path(model_path) if model_path is not None else DEFAULT_MODEL
+        if not path.is_file():
+            raise FileNotFoundError(f"StewartTwin: model file not found: {path}")
+        self.model = mujoco.MjModel.from_xml_path(str(path))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.dt_s: float = float(m.opt.timestep)
+
+        act_ids = np.array([m.actuator(n).id for n in LEG_ACTUATORS])
+        spec = m.actuator_ctrlspec[act_ids]
+        want = int(mujoco.mjtCtrlInput.mjINPUT_POS | mujoco.mjtCtrlInput.mjINPUT_VEL)
+        want |= int(mujoco.mjtCtrlInput.mjINPUT_FF)
+        if not np.all(spec == want) or not np.all(m.actuator_ctrlnum[act_ids] == 3):
+            raise ValueError(f"StewartTwin: leg actuators must be pid 'pos vel ff', got {spec}")
+        adr = m.actuator_ctrladr[act_ids]
+        self._ctrl_pos = adr.copy()
+        self._ctrl_vel = adr + 1
+        self._ctrl_ff = adr + 2
+        stride = int(adr[1] - adr[0])
+        if not np.all(np.diff(adr) == stride) or stride < 1:
+            raise ValueError("StewartTwin: leg actuators' controls must be evenly interleaved")
+        # Strided views into data.ctrl (rebuilt with MjData in _bind_views).
+        self._ctrl_slice = slice(int(adr[0]), int(adr[-1]) + 1, stride)
+        self._act_ids = act_ids
+        self._act_adr = m.actuator_actadr[act_ids]
+        slide = [m.joint(f"leg_{i}_slide") for i in range(1, N_LEGS + 1)]
+        self._qadr = np.array([j.qposadr[0] for j in slide])
+        self._vadr = np.array([j.dofadr[0] for j in slide])
+        self._platform = m.body("platform").id
+        self._head = m.site("head_imu").id
+        self._accel = slice(m.sensor("head_accel").adr[0], m.sensor("head_accel").adr[0] + 3)
+        self._gyro = slice(m.sensor("head_gyro").adr[0], m.sensor("head_gyro").adr[0] + 3)
+        self._tips = np.array([m.site(f"leg_{i}_tip").id for i in range(1, N_LEGS + 1)])
+        self._qsites = np.array([m.site(f"platform_joint_{i}").id for i in range(1, N_LEGS + 1)])
+        self._key = m.keyframe("home").id
+        self._dsbl_sensor = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        # Elementwise forms of FLIP @ v and FLIP @ R_w @ FLIP (FLIP is diagonal).
+        self._flip_diag = np.diag(FLIP).copy()
+        self._flip_outer = np.outer(np.diag(FLIP), np.diag(FLIP))
+
+        self.force_range_n: F64 = m.actuator_forcerange[act_ids].copy()
+        self.slew_limit_mps: F64 = m.actuator_dynprm[act_ids, 1].copy()
+        self._slew = float(self.slew_limit_mps.min())
+        self.leg_range_m: F64 = m.actuator_ctrlrange[self._ctrl_pos].copy()
+        self.static_force_n: F64 = m.key_ctrl[self._key][self._ctrl_ff].copy()
+        self._neutral_z = float(m.body_pos[self._platform][2])
+        if abs(self._neutral_z - GEOMETRY.neutral_height_m) > 1e-9:
+            raise ValueError(
+                f"StewartTwin: model neutral height {self._neutral_z} m differs from the "
+                f"kinematics' {GEOMETRY.neutral_height_m} m"
+            )
+        if head_offset_m is not None:
+            off = np.asarray(head_offset_m, dtype=float)
+            if off.shape != (3,) or not np.all(np.isfinite(off)) or np.any(np.abs(off) > 5.0):
+                raise ValueError(
+                    f"StewartTwin: head_offset_m must be 3 finite numbers, |.|<=5 m: {off}"
+                )
+            m.site_pos[self._head] = off
+        self.head_offset_m: F64 = m.site_pos[self._head].copy()
+        self.head_offset_aircraft_m: F64 = FLIP @ self.head_offset_m
+
+        if not (np.isfinite(command_blend_s) and 0.0 <= command_blend_s <= 1.0):
+            raise ValueError(
+                f"StewartTwin: command_blend_s must be in [0, 1] s, got {command_blend_s}"
+            )
+        self.command_blend_s = float(command_blend_s)
+        self._n_blend = int(round(self.command_blend_s / self.dt_s))
+        n_tab = max(2 * self._n_blend, 1) + 1
+        # Hermite basis on the substeps k = 0..n_tab-1 after a command (s = k / n_blend, <= 1).
+        k = np.arange(n_tab, dtype=float)
+        self._tau = k * self.dt_s
+        self._half_tau2 = 0.5 * self._tau**2
+        self._sixth_tau3 = self._tau**3 / 6.0
+        self._prev_vel_t: float | None = None
+        self._prev_acc: F64 | None = None
+        if self._n_blend > 1:
+            sb = np.minimum(k / self._n_blend, 1.0)
+            tb = self._n_blend * self.dt_s
+            self._h_e = 2 * sb**3 - 3 * sb**2 + 1
+            self._h_v = tb * (sb**3 - 2 * sb**2 + sb)
+            self._dh_e = (6 * sb**2 - 6 * sb) / tb
+            self._dh_v = 3 * sb**2 - 4 * sb + 1
+        else:
+            self._h_e = self._h_v = self._dh_e = self._dh_v = np.zeros(n_tab)
+        self._tab_pos = np.zeros((n_tab, N_LEGS))
+        self._tab_vel = np.zeros((n_tab, N_LEGS))
+        self._k = 0  # substeps since the last command
+        self._moving = False  # the setpoint table is not constant
+        self._cmd_pos = np.zeros(N_LEGS)
+        self._cmd_vel = np.zeros(N_LEGS)
+        self._ctrl_pos_view = self.data.ctrl[self._ctrl_slice]
+        sl = self._ctrl_slice
+        self._ctrl_vel_view = self.data.ctrl[slice(sl.start + 1, sl.stop + 1, sl.step)]
+        self._lo = self.leg_range_m[:, 0].copy()
+        self._hi = self.leg_range_m[:, 1].copy()
+        self._warn_total = 0
+        self.reset()
+
+    # -- state ------------------------------------------------------------------------------
+
+    def reset(self) -> TwinReading:
+        """Reset to the ``home`` keyframe (neutral, at rest, statically balanced)."""
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self._key)
+        # The slew-limited setpoint state must start at the current leg lengths.
+        d.act[self._act_adr] = d.qpos[self._qadr]
+        self._cmd_pos[:] = d.ctrl[self._ctrl_pos]
+        self._cmd_vel[:] = 0.0
+        self._tab_pos[:] = self._cmd_pos
+        self._tab_vel[:] = 0.0
+        self._k = 0
+        self._moving = False
+        self._prev_vel_t = None
+        self._prev_acc = None
+        mujoco.mj_forward(m, d)
+        self._warn_total = self._warnings()
+        return self.read()
+
+    def set_leg_commands(
+        self,
+        lengths_m: ArrayLike,
+        vel_mps: ArrayLike | None = None,
+        force_ff_n: ArrayLike | None = None,
+    ) -> None:
+        """Set the six leg-length setpoints (m), optional velocity setpoints (m/s) and force
+        feed-forward (N; default :attr:`static_force_n`, the neutral gravity load).
+
+        Raises
+        ------
+        ValueError
+            Non-finite values, wrong shape, lengths outside :attr:`leg_range_m` or velocities
+            beyond :attr:`slew_limit_mps` (by more than 1e-9), forces outside
+            :attr:`force_range_n`.
+        """
+        pos = np.asarray(lengths_m, dtype=float)
+        if pos.shape != (N_LEGS,):
+            raise ValueError(f"set_leg_commands: lengths_m must be 6 finite numbers, got {pos!r}")
+        lo, hi = pos.min(), pos.max()
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise ValueError(f"set_leg_commands: lengths_m must be 6 finite numbers, got {pos!r}")
+        if lo < self._lo[0] - 1e-9 or hi > self._hi[0] + 1e-9:
+            raise ValueError(
+                f"set_leg_commands: lengths_m {np.array2string(pos, precision=4)} outside the "
+                f"stroke [{self._lo[0]}, {self._hi[0]}] m"
+            )
+        if vel_mps is None:
+            vel = None
+        else:
+            vel = np.asarray(vel_mps, dtype=float)
+            if vel.shape != (N_LEGS,):
+                raise ValueError(f"set_leg_commands: vel_mps must be 6 finite numbers, got {vel!r}")
+            vmax = np.abs(vel).max()
+            if not np.isfinite(vmax):
+                raise ValueError(f"set_leg_commands: vel_mps must be 6 finite numbers, got {vel!r}")
+            if vmax > self._slew + 1e-9:
+                raise ValueError(
+                    f"set_leg_commands: vel_mps {np.array2string(vel, precision=3)} beyond the "
+                    f"slew limit +-{self.slew_limit_mps[0]} m/s"
+                )
+        d = self.data
+        if force_ff_n is not None:
+            ff = np.asarray(force_ff_n, dtype=float)
+            fr = self.force_range_n
+            if ff.shape != (N_LEGS,) or not np.all(np.isfinite(ff)):
+                raise ValueError(f"set_leg_commands: force_ff_n must be 6 finite numbers: {ff!r}")
+            if np.any(ff < fr[:, 0]) or np.any(ff > fr[:, 1]):
+                raise ValueError(f"set_leg_commands: force_ff_n outside {fr[0]} N: {ff!r}")
+            d.ctrl[self._ctrl_ff] = ff
+        # Setpoints in force now (hand-over start), then the new command.
+        e_pos = self._ctrl_pos_view - pos
+        e_vel = self._ctrl_vel_view.copy()
+        p, v = self._cmd_pos, self._cmd_vel
+        np.clip(pos, self._lo, self._hi, out=p)
+        t_now = d.time
+        acc = jerk = None
+        if vel is None:
+            v[:] = 0.0
+            self._prev_vel_t = None
+            self._prev_acc = None
+        else:
+            # Leg acceleration estimated from consecutive velocity commands, so that the
+            # extrapolation between commands is second order (error ~ jerk T^3, not a T^2 / 2).
+            # The backward difference is the acceleration half an interval ago; a jerk estimate
+            # from the previous one brings it to now and continues it (third-order hold).
+            if self._prev_vel_t is not None and t_now - self._prev_vel_t > 0.5 * self.dt_s:
+                span = t_now - self._prev_vel_t
+                a_bd = (vel - v) / span
+                if self._prev_acc is not None:
+                    jerk = (a_bd - self._prev_acc) / span
+                    acc = a_bd + 0.5 * span * jerk
+                else:
+                    acc = a_bd
+                self._prev_acc = a_bd
+            else:
+                self._prev_acc = None
+            v[:] = vel
+            e_vel -= v
+            self._prev_vel_t = t_now
+        tp, tv = self._tab_pos, self._tab_vel
+        np.multiply(self._tau[:, None], v, out=tp)
+        tp += p
+        tv[:] = v
+        if acc is not None and self._n_blend > 1:
+            tp += self._half_tau2[:, None] * acc
+            tv += self._tau[:, None] * acc
+            if jerk is not None:
+                tp += self._sixth_tau3[:, None] * jerk
+                tv += self._half_tau2[:, None] * jerk
+        if self._n_blend > 1:
+            tp += self._h_e[:, None] * e_pos + self._h_v[:, None] * e_vel
+            tv += self._dh_e[:, None] * e_pos + self._dh_v[:, None] * e_vel
+        self._moving = bool(np.any(v) or (self._n_blend > 1 and (np.any(e_pos) or np.any(e_vel))))
+        self._k = 0
+        self._ctrl_pos_view[:] = tp[0]
+        self._ctrl_vel_view[:] = tv[0]
+
+    def step(self, n_steps: int = 1) -> TwinReading:
+        """Advance ``n_steps`` physics steps and return the reading at the new time.
+
+        Raises
+        ------
+        SimulationError
+            On any MuJoCo warning (instability, solver trouble), non-finite state, or a
+            closed-chain violation above 10 mm.
+        """
+        if n_steps < 1:
+            raise ValueError(f"step: n_steps must be >= 1, got {n_steps}")
+        m, d = self.model, self.data
+        step = mujoco.mj_step
+        # Sensors are evaluated once, by the mj_forward below, not in every substep (~20 % faster;
+        # sensors do not feed back into the dynamics).
+        m.opt.disableflags |= self._dsbl_sensor
+        try:
+            if self._moving:
+                # Setpoints from the precomputed hand-over/extrapolation table (see
+                # ``command_blend_s``); past its end, extrapolate ``p + v tau``. MuJoCo clamps the
+                # position control to ctrlrange itself (ctrllimited).
+                vp, vv, tp, tv = (
+                    self._ctrl_pos_view,
+                    self._ctrl_vel_view,
+                    self._tab_pos,
+                    self._tab_vel,
+                )
+                n_tab = len(tp)
+                k = self._k
+                for _ in range(n_steps):
+                    step(m, d)
+                    k += 1
+                    # The setpoint for the new time is set right away, so that mj_forward below
+                    # (and the next substep) see the same actuator forces: the reported
+                    # acceleration is the one the next step integrates.
+                    if k < n_tab:
+                        vp[:] = tp[k]
+                        vv[:] = tv[k]
+                    else:  # no new command for a while: continue linearly from the table's end
+                        np.add(tp[-1], tv[-1] * ((k - n_tab + 1) * self.dt_s), out=vp)
+                        vv[:] = tv[-1]
+                self._k = k
+            else:
+                for _ in range(n_steps):
+                    step(m, d)
+        finally:
+            m.opt.disableflags &= ~self._dsbl_sensor
+        total = self._warnings()
+        if total != self._warn_total:
+            self._warn_total = total
+            counts = d.warning.number
+            names = [mujoco.mjtWarning(i).name for i in range(len(counts)) if counts[i]]
+            raise SimulationError(f"MuJoCo warning(s) at t = {d.time:.4f} s: {', '.join(names)}")
+        if not np.all(np.isfinite(d.qpos)):
+            raise SimulationError(f"non-finite state at t = {d.time:.4f} s")
+        mujoco.mj_forward(m, d)
+        r = self.read()
+        if r.constraint_violation_m > _CONSTRAINT_FAIL_M:
+            raise SimulationError(
+                f"closed chain broken at t = {d.time:.4f} s: "
+                f"{r.constraint_violation_m * 1e3:.1f} mm connect error"
+            )
+        return r
+
+    def read(self) -> TwinReading:
+        """The current measured state (consistent with ``data.time`` after reset/step)."""
+        d = self.data
+        xpos = d.xpos[self._platform]
+        pose = np.empty(6)
+        pose[0] = xpos[0]
+        pose[1] = -xpos[1]
+        pose[2] = self._neutral_z - xpos[2]
+        pose[3:] = matrix_to_euler(self._flip_outer * d.xmat[self._platform].reshape(3, 3))
+        sd = d.sensordata
+        sx = d.site_xpos
+        gap = sx[self._tips] - sx[self._qsites]
+        return TwinReading(
+            t_s=float(d.time),
+            leg_lengths_m=d.qpos[self._qadr].copy(),
+            leg_vel_mps=d.qvel[self._vadr].copy(),
+            pose=pose,
+            head_f_mps2=sd[self._accel] * self._flip_diag,
+            head_omega_rad_s=sd[self._gyro] * self._flip_diag,
+            actuator_force_n=d.actuator_force[self._act_ids].copy(),
+            constraint_violation_m=float(np.sqrt(np.max(np.einsum("ij,ij->i", gap, gap)))),
+        )
+
+    def _warnings(self) -> int:
+        return int(self.data.warning.number.sum())

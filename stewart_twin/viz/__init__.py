@@ -1,0 +1,1 @@
+"""Presentation: run folders, reports, rerun recordings and figures. Reads results only."""
