@@ -66,8 +66,13 @@ def test_opposite_sign_above_threshold_gives_known_false_cue_time() -> None:
     per[250:300] = -0.1  # 0.5 s opposite but below threshold: not a false cue
     per[300:400] = 0.3  # right sign
     per[500:600] = 0.4  # reference is zero: no sign, not counted
+    per[700] = -0.9  # one-sample jolt against a zero reference: a peak error, no false cue
     ch = scoring.score_channel(ref, per, 0.0, 0.17, DT)
     assert ch.false_cue_s == pytest.approx(1.5)
+    # the hardest wrong-sign cue above threshold is the -0.3 plateau, not the unsigned jolt
+    assert ch.false_cue_peak == pytest.approx(0.3)
+    # the largest mismatch: 0.5 - (-0.3) during the false cue, beaten by the 0.9 jolt
+    assert ch.peak_error == pytest.approx(0.9)
 
 
 def test_heave_false_cue_uses_deviation_from_rest() -> None:
@@ -79,6 +84,8 @@ def test_heave_false_cue_uses_deviation_from_rest() -> None:
     per[:200] -= 0.5  # opposite sign deviation, 2 s
     ch = scoring.score_channel(ref, per, rest, TABLE1.f_mps2[2], DT)
     assert ch.false_cue_s == pytest.approx(2.0)
+    assert ch.false_cue_peak == pytest.approx(0.5)  # deviation from rest, not the 1 g offset
+    assert ch.peak_error == pytest.approx(1.0)
     # nrmse normalises by the reference's deviation from rest, not by the 1 g offset
     assert ch.nrmse == pytest.approx(ch.rms_error / scoring.rms(ref - rest))
 
@@ -92,6 +99,7 @@ def test_constant_signals_give_none_for_undefined_metrics() -> None:
         assert ch.rms_error == 0.0
         assert ch.nrmse is None and ch.corr is None and ch.lag_ms is None
         assert ch.false_cue_s == 0.0
+        assert ch.peak_error == 0.0 and ch.false_cue_peak == 0.0
 
 
 def test_score_is_mean_error_in_thresholds() -> None:

@@ -22,6 +22,10 @@ Per channel ``i`` (``e = per - ref``)
   delayed copies of each other within 2 s).
 * ``false_cue_s``: time (s) during which the perceived simulator cue deviation exceeds the
   Table 1 threshold of that channel with the sign opposite to the reference deviation.
+* ``peak_error``: ``max |per - ref|``, the largest momentary mismatch (a jolt shows here long
+  before it moves an RMS figure).
+* ``false_cue_peak``: the largest ``|per - rest|`` among those wrong-sign, above-threshold
+  samples (0 when there are none): how hard the worst false cue was felt.
 
 The overall ``score``
 ---------------------
@@ -85,6 +89,10 @@ class ChannelScore:
         Cross-correlation lag of the simulator cue behind the reference (ms).
     false_cue_s : float
         Time with an above-threshold cue of the wrong sign (s).
+    peak_error : float
+        Largest ``|per - ref|`` (m/s^2 or rad/s).
+    false_cue_peak : float
+        Largest wrong-sign, above-threshold perceived deviation from rest (m/s^2 or rad/s).
     """
 
     rms_error: float
@@ -94,6 +102,8 @@ class ChannelScore:
     false_cue_s: float
     ref_rms: float = 0.0
     """RMS deviation of the reference from rest (same unit as ``rms_error``)."""
+    peak_error: float = 0.0
+    false_cue_peak: float = 0.0
 
     def as_dict(self) -> dict[str, float | None]:
         """JSON-ready mapping with the documented keys."""
@@ -103,6 +113,8 @@ class ChannelScore:
             "corr": self.corr,
             "lag_ms": self.lag_ms,
             "false_cue_s": self.false_cue_s,
+            "peak_error": self.peak_error,
+            "false_cue_peak": self.false_cue_peak,
         }
 
 
@@ -188,18 +200,29 @@ def xcorr_lag_s(
     return float((lags[i] + frac) * dt_s)
 
 
-def false_cue_time_s(
-    ref_dev: ArrayLike, per_dev: ArrayLike, threshold: float, dt_s: float
-) -> float:
-    """Time (s) where ``|per_dev| > threshold`` with the sign opposite to ``ref_dev``.
+def false_cue_mask(ref_dev: ArrayLike, per_dev: ArrayLike, threshold: float) -> NDArray[np.bool_]:
+    """Samples where ``|per_dev| > threshold`` with the sign opposite to ``ref_dev``.
 
     Both arguments are deviations from the perceived rest value. A sample counts when
     ``per_dev * ref_dev < 0`` (a zero reference has no sign, so it never counts).
     """
     r = np.asarray(ref_dev, dtype=float)
     p = np.asarray(per_dev, dtype=float)
-    mask = (np.abs(p) > threshold) & (p * r < 0.0)
-    return float(np.count_nonzero(mask) * dt_s)
+    return (np.abs(p) > threshold) & (p * r < 0.0)
+
+
+def false_cue_time_s(
+    ref_dev: ArrayLike, per_dev: ArrayLike, threshold: float, dt_s: float
+) -> float:
+    """Time (s) of :func:`false_cue_mask` samples."""
+    return float(np.count_nonzero(false_cue_mask(ref_dev, per_dev, threshold)) * dt_s)
+
+
+def false_cue_peak(ref_dev: ArrayLike, per_dev: ArrayLike, threshold: float) -> float:
+    """Largest ``|per_dev|`` among :func:`false_cue_mask` samples (0 when there are none)."""
+    p = np.abs(np.asarray(per_dev, dtype=float))
+    mask = false_cue_mask(ref_dev, per_dev, threshold)
+    return float(p[mask].max()) if mask.any() else 0.0
 
 
 def score_channel(
@@ -221,6 +244,8 @@ def score_channel(
         lag_ms=None if lag is None else 1e3 * lag,
         false_cue_s=false_cue_time_s(r - rest, p - rest, threshold, dt_s),
         ref_rms=ref_rms,
+        peak_error=float(np.max(np.abs(p - r))) if r.size else 0.0,
+        false_cue_peak=false_cue_peak(r - rest, p - rest, threshold),
     )
 
 

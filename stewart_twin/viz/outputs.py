@@ -65,7 +65,15 @@ METRICS_KEYS: tuple[str, ...] = (
 )
 """Top-level keys that ``metrics.json`` always has."""
 
-CHANNEL_KEYS: tuple[str, ...] = ("rms_error", "nrmse", "corr", "lag_ms", "false_cue_s")
+CHANNEL_KEYS: tuple[str, ...] = (
+    "rms_error",
+    "nrmse",
+    "corr",
+    "lag_ms",
+    "false_cue_s",
+    "peak_error",
+    "false_cue_peak",
+)
 LEGS_KEYS: tuple[str, ...] = ("min_m", "max_m", "violations_cmd", "violations_measured")
 SOLVER_KEYS: tuple[str, ...] = ("median_ms", "p99_ms", "max_ms", "fallbacks")
 
