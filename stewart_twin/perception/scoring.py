@@ -37,11 +37,10 @@ when the reference cue itself is below threshold, so imperceptible errors in a q
 count as large. Equal weight over the six channels. Lower is better, 0 is a perfect match, a
 parked platform scores at most 1 per channel; the same formula for every washout.
 
-Why not plain ``rms_error / threshold``: that figure (kept as ``score_thresholds``) is dominated by
-the sustained g-load of the recovery pulls, which no hexapod can render (about 8 of each channel
-sum of 12-17 in heave alone), so a parked platform scored within 10 % of the best washout and even
-the perfect-future optimal bound of the MPC's cost could not be told apart from the classical
-washout. Normalising by the cue each channel carries keeps every channel's fidelity visible.
+Why not plain ``rms_error / threshold`` (kept as ``score_thresholds``): it is dominated by the
+sustained g-load of recovery pulls, which no hexapod can render, so it barely separates a parked
+platform from the best washout. Normalising by the cue each channel carries keeps every channel's
+fidelity visible (the comparison is in the README).
 :func:`null_score` gives the score of a platform that does not move, for context.
 """
 

@@ -327,7 +327,8 @@ class FlightModel:
         fdm["inertia/pointmass-weight-lbs[0]"] = (
             weight_lb - fdm["inertia/empty-weight-lbs"] - fuel_lb
         )
-        # Order matters: position first, then speed / altitude / heading (see notes/jsbsim.md).
+        # Order matters: position first, then speed / altitude / heading; set after the speed,
+        # the latitude changes the meaning of the calibrated airspeed.
         fdm["ic/lat-geod-deg"] = latitude_deg
         fdm["ic/long-gc-deg"] = longitude_deg
         fdm["ic/h-sl-ft"] = altitude_ft
