@@ -25,6 +25,9 @@ from numpy.typing import ArrayLike, NDArray
 GRAVITY_MPS2: float = 9.80665
 """Standard gravity (m/s^2)."""
 
+FT_TO_M: float = 0.3048
+"""Metres per international foot (ft -> m, ft/s -> m/s, ft/s^2 -> m/s^2)."""
+
 FLIP: NDArray[np.float64] = np.diag([1.0, -1.0, -1.0])
 """Aircraft (x fwd, y right, z down) <-> MuJoCo world (x fwd, y left, z up). Self-inverse."""
 

@@ -1,0 +1,1 @@
+"""Live mode: the twin beside a running flight simulator (UDP cues in, legs out, in real time)."""
