@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
@@ -565,9 +565,19 @@ class ParkTail:
 
 
 def _park_tail(
-    stage: LegStage, twin: TwinLike, reading: Any, m: int, dt_s: float, cfg: LoopConfig
+    stage: LegStage,
+    twin: TwinLike,
+    reading: Any,
+    m: int,
+    dt_s: float,
+    cfg: LoopConfig,
+    on_period: Callable[[LegCommand], None] | None = None,
 ) -> ParkTail | None:
-    """Ramp back to park after the cue record; ``None`` if the stage cannot park."""
+    """Ramp back to park after the cue record; ``None`` if the stage cannot park.
+
+    ``on_period(legs)`` is called with each tail period's leg command before the twin steps
+    (the live loop paces and sends there).
+    """
     if not stage.can_park:
         return None
     stage.begin_park()
@@ -582,6 +592,8 @@ def _park_tail(
         legs = stage.step(None)
         rows["cmd"].append(legs.lengths_m)
         rows["vel"].append(legs.vel_mps)
+        if on_period is not None:
+            on_period(legs)
         twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
         reading = twin.step(m)
         parked = stage.is_parked
@@ -649,82 +661,246 @@ def run_closed_loop(
         washout_name = washout_name or washout
         washout = make_washout(washout, cues, dt)
     name = washout_name or type(washout).__name__
-    if abs(float(washout.dt_s) - dt) > 1e-12:
-        raise ValueError(f"washout dt_s {washout.dt_s} differs from the loop's {dt}")
-    twin = twin if twin is not None else _make_twin()
-    twin_dt = float(twin.dt_s)
-    if leg_stage is None:
-        vmax = float(np.min(getattr(twin, "slew_limit_mps", 1.0)))
-        leg_stage = LegStage(dt, use_safety=cfg.use_safety, vel_limit_mps=vmax)
-    stage = leg_stage
-    m = int(round(dt / twin_dt))
-    if m < 1 or abs(m * twin_dt - dt) > 1e-9:
-        raise ValueError(f"washout period {dt} s is not a whole number of twin steps {twin_dt} s")
-
+    stepper = LoopStepper(washout, cfg, twin=twin, leg_stage=leg_stage)
     wall0 = time.perf_counter()
     n = len(cues)
-    aircraft = np.hstack([cues.f_mps2, cues.omega_rad_s])
-    ref = perceive(cues.f_mps2, cues.omega_rad_s, dt).all6
-
-    command = np.zeros((n, 6))
-    leg_cmd = np.zeros((n, 6))
-    leg_vel_cmd = np.zeros((n, 6))
-    safe_pose = np.zeros((n, 6))
-    leg_meas = np.zeros((n, 6))
-    sim = np.zeros((n, 6))
-    pose_meas = np.zeros((n, 6))
-    force = np.zeros((n, 6))
-    constraint = np.zeros(n)
-
-    reading = twin.reset()
-    n_settle = int(round(cfg.settle_s / twin_dt))
-    if n_settle > 0:
-        twin.set_leg_commands(reading.leg_lengths_m, np.zeros(6))
-        reading = twin.step(n_settle)
-    stage.reset()
-    washout.reset(cues.sample(0))
-    measured_state = False
-    washout_errors = 0
-    first_washout_error: str | None = None
-    washout_failing = False
-    extra_events: list[tuple[float, str]] = []  # onsets of washout exceptions, saturation
+    record = LoopRecord.empty(n)
+    stepper.start(cues.sample(0))
     next_report = 0.0
     f_all, w_all, t_all = cues.f_mps2, cues.omega_rad_s, cues.t_s
     for k in range(n):
         # sample the head at t_k (the state before command k acts)
-        sim[k, :3] = reading.head_f_mps2
-        sim[k, 3:] = reading.head_omega_rad_s
-        leg_meas[k] = reading.leg_lengths_m
-        pose_meas[k] = reading.pose
-        force[k] = reading.actuator_force_n
-        constraint[k] = reading.constraint_violation_m
-        if cfg.feed_measurement and k > 0:
-            measured_state = _feed_measurement(washout, reading) or measured_state
-        try:
-            cmd: PoseCommand | None = washout.step(CueSample(float(t_all[k]), f_all[k], w_all[k]))
-        except Exception as exc:  # a failing washout must not stop the platform uncontrolled
-            cmd = None
-            washout_errors += 1
-            first_washout_error = first_washout_error or f"t = {t_all[k]:.3f} s: {exc!r}"
-            if not washout_failing:
-                extra_events.append((float(t_all[k]), "washout_exception"))
-            washout_failing = True
-        else:
-            washout_failing = False
-        command[k] = cmd.pose if cmd is not None else np.nan  # NaN row: no command
-        legs = stage.step(cmd)
-        leg_cmd[k] = legs.lengths_m
-        safe_pose[k] = legs.pose if legs.pose is not None else command[k]
-        leg_vel_cmd[k] = legs.vel_mps
-        # the twin extrapolates the set-point at the commanded velocity every physics step
-        twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
-        reading = twin.step(m)
+        record.record_reading(k, stepper.reading)
+        cmd, legs = stepper.command(CueSample(float(t_all[k]), f_all[k], w_all[k]))
+        record.record_command(k, cmd, legs)
+        stepper.advance(legs)
         if progress is not None and k >= next_report * n:
             progress(k / n)
             next_report += 0.05
-    park = _park_tail(stage, twin, reading, m, dt, cfg) if cfg.park else None
+    park = stepper.park_tail() if cfg.park else None
     if progress is not None:
         progress(1.0)
+    return finish_run(
+        stepper,
+        record,
+        scenario=cues.name,
+        washout_name=name,
+        t_s=np.asarray(cues.t_s, dtype=float),
+        aircraft=np.hstack([cues.f_mps2, cues.omega_rad_s]),
+        park=park,
+        wall0_s=wall0,
+    )
+
+
+class LoopStepper:
+    """One washout period of the closed loop; the batch loop and the live loop share it.
+
+    Per period ``k``: :attr:`reading` is the twin's state at ``t_k`` (before command ``k``
+    acts); :meth:`command` steps the washout with the cue sample (``None``: the washout is not
+    stepped and the leg stage gets no command, so the safety layer holds and washes back to
+    park) and passes its pose command through the leg stage; :meth:`advance` gives the leg
+    command to the twin and steps it one washout period (``m`` physics steps).
+
+    Parameters
+    ----------
+    washout : Washout
+        Stepped at ``config.washout_dt_s``.
+    config : LoopConfig
+    twin : TwinLike, optional
+        Defaults to a fresh :class:`stewart_twin.twin.StewartTwin`.
+    leg_stage : LegStage, optional
+        Defaults to the safety layer (if installed) + IK.
+
+    Raises
+    ------
+    ValueError
+        A washout period that differs from the loop's or is not a whole number of twin steps.
+    """
+
+    def __init__(
+        self,
+        washout: Washout,
+        config: LoopConfig,
+        *,
+        twin: TwinLike | None = None,
+        leg_stage: LegStage | None = None,
+    ) -> None:
+        dt = config.washout_dt_s
+        if abs(float(washout.dt_s) - dt) > 1e-12:
+            raise ValueError(f"washout dt_s {washout.dt_s} differs from the loop's {dt}")
+        self.washout = washout
+        self.config = config
+        self.dt_s = dt
+        self.twin = twin if twin is not None else _make_twin()
+        self.twin_dt_s = float(self.twin.dt_s)
+        if leg_stage is None:
+            vmax = float(np.min(getattr(self.twin, "slew_limit_mps", 1.0)))
+            leg_stage = LegStage(dt, use_safety=config.use_safety, vel_limit_mps=vmax)
+        self.stage = leg_stage
+        m = int(round(dt / self.twin_dt_s))
+        if m < 1 or abs(m * self.twin_dt_s - dt) > 1e-9:
+            raise ValueError(
+                f"washout period {dt} s is not a whole number of twin steps {self.twin_dt_s} s"
+            )
+        self.m = m
+        self.reading: Any = None
+        self.measured_state = False
+        self.washout_errors = 0
+        self.first_washout_error: str | None = None
+        self.extra_events: list[tuple[float, str]] = []  # washout exceptions, saturation
+        self._failing = False
+        self._k = 0
+
+    def start(self, first: CueSample) -> Any:
+        """Reset and settle the parked twin, reset the leg stage, adapt the washout to ``first``."""
+        twin = self.twin
+        reading = twin.reset()
+        n_settle = int(round(self.config.settle_s / self.twin_dt_s))
+        if n_settle > 0:
+            twin.set_leg_commands(reading.leg_lengths_m, np.zeros(6))
+            reading = twin.step(n_settle)
+        self.stage.reset()
+        self.washout.reset(first)
+        self.reading = reading
+        self._k = 0
+        return reading
+
+    def command(self, sample: CueSample | None) -> tuple[PoseCommand | None, LegCommand]:
+        """The washout's pose command for ``sample`` and the leg command it becomes."""
+        if self.config.feed_measurement and self._k > 0:
+            self.measured_state = _feed_measurement(self.washout, self.reading) or (
+                self.measured_state
+            )
+        self._k += 1
+        cmd: PoseCommand | None = None
+        if sample is not None:
+            try:
+                cmd = self.washout.step(sample)
+            except Exception as exc:  # a failing washout must not stop the platform uncontrolled
+                cmd = None
+                self.washout_errors += 1
+                self.first_washout_error = (
+                    self.first_washout_error or f"t = {sample.t_s:.3f} s: {exc!r}"
+                )
+                if not self._failing:
+                    self.extra_events.append((float(sample.t_s), "washout_exception"))
+                self._failing = True
+            else:
+                self._failing = False
+        return cmd, self.stage.step(cmd)
+
+    def advance(self, legs: LegCommand) -> Any:
+        """Command the twin with ``legs`` and step it one washout period; the new reading."""
+        # the twin extrapolates the set-point at the commanded velocity every physics step
+        self.twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
+        self.reading = self.twin.step(self.m)
+        return self.reading
+
+    def park_tail(self, on_period: Callable[[LegCommand], None] | None = None) -> ParkTail | None:
+        """Ramp back to park (:class:`ParkTail`); ``on_period(legs)`` runs before each twin step."""
+        return _park_tail(
+            self.stage, self.twin, self.reading, self.m, self.dt_s, self.config, on_period
+        )
+
+
+@dataclass
+class LoopRecord:
+    """Per-period arrays of a closed-loop run (rows at the washout instants).
+
+    Attributes
+    ----------
+    command : ndarray (N, 6)
+        Washout pose command (NaN row: none).
+    leg_cmd_m, leg_vel_mps : ndarray (N, 6)
+        Leg command lengths and velocities.
+    limited_pose : ndarray (N, 6)
+        Pose after the safety layer.
+    leg_m, sim, pose_m, force_n : ndarray (N, 6)
+        Twin readings at ``t_k``: measured legs, head IMU (f, omega), pose, actuator forces.
+    constraint_m : ndarray (N,)
+        Closed-chain constraint violation at ``t_k``.
+    """
+
+    command: F64
+    leg_cmd_m: F64
+    leg_vel_mps: F64
+    limited_pose: F64
+    leg_m: F64
+    sim: F64
+    pose_m: F64
+    force_n: F64
+    constraint_m: F64
+
+    @classmethod
+    def empty(cls, n: int) -> LoopRecord:
+        """Zeros for ``n`` periods."""
+        z = [np.zeros((n, 6)) for _ in range(8)]
+        return cls(*z, constraint_m=np.zeros(n))
+
+    def __len__(self) -> int:
+        return int(self.constraint_m.shape[0])
+
+    def resized(self, n: int) -> LoopRecord:
+        """A copy with ``n`` rows (truncated, or zero-padded at the end)."""
+        out = LoopRecord.empty(n)
+        k = min(n, len(self))
+        for f in fields(self):
+            getattr(out, f.name)[:k] = getattr(self, f.name)[:k]
+        return out
+
+    def record_reading(self, k: int, reading: Any) -> None:
+        """Row ``k`` of the twin's readings."""
+        self.sim[k, :3] = reading.head_f_mps2
+        self.sim[k, 3:] = reading.head_omega_rad_s
+        self.leg_m[k] = reading.leg_lengths_m
+        self.pose_m[k] = reading.pose
+        self.force_n[k] = reading.actuator_force_n
+        self.constraint_m[k] = reading.constraint_violation_m
+
+    def record_command(self, k: int, cmd: PoseCommand | None, legs: LegCommand) -> None:
+        """Row ``k`` of the washout command and the leg command."""
+        self.command[k] = cmd.pose if cmd is not None else np.nan  # NaN row: no command
+        self.leg_cmd_m[k] = legs.lengths_m
+        self.limited_pose[k] = legs.pose if legs.pose is not None else self.command[k]
+        self.leg_vel_mps[k] = legs.vel_mps
+
+
+def finish_run(
+    stepper: LoopStepper,
+    record: LoopRecord,
+    *,
+    scenario: str,
+    washout_name: str,
+    t_s: F64,
+    aircraft: F64,
+    park: ParkTail | None,
+    wall0_s: float,
+) -> RunResult:
+    """Perceive, score and assemble the :class:`RunResult` of a recorded run.
+
+    Parameters
+    ----------
+    stepper : LoopStepper
+        The stepper that ran (stage, twin, washout, error bookkeeping).
+    record : LoopRecord
+        Its per-period arrays (N rows, N >= 2).
+    scenario, washout_name : str
+        Names for the metrics.
+    t_s : ndarray (N,)
+        Sample times (s), uniform at the washout period.
+    aircraft : ndarray (N, 6)
+        Cue the washout got at each period: specific force (m/s^2) and body rates (rad/s).
+    park : ParkTail or None
+        The end-of-run tail, if any.
+    wall0_s : float
+        ``time.perf_counter()`` at the start (for ``wall_s``).
+    """
+    cfg, dt, stage, twin = stepper.config, stepper.dt_s, stepper.stage, stepper.twin
+    washout, m, twin_dt = stepper.washout, stepper.m, stepper.twin_dt_s
+    command, leg_cmd, leg_vel_cmd = record.command, record.leg_cmd_m, record.leg_vel_mps
+    safe_pose, leg_meas, sim = record.limited_pose, record.leg_m, record.sim
+    pose_meas, force, constraint = record.pose_m, record.force_n, record.constraint_m
+    ref = perceive(aircraft[:, :3], aircraft[:, 3:], dt).all6
     # the 1 kHz set-point trace the leg stage asked for: l_k + v_k tau, tau in [0, dt)
     # (cue record and parking tail: the platform must stay inside its limits in both)
     taus = np.arange(m) * twin_dt
@@ -743,12 +919,12 @@ def run_closed_loop(
         "command": _ideal_score(command, ref, dt, head_a),
         "limited": _ideal_score(safe_pose, ref, dt, head_a),
     }
-    wall_s = time.perf_counter() - wall0
+    wall_s = time.perf_counter() - wall0_s
     metrics = build_metrics(
-        scenario=cues.name,
-        washout=name,
+        scenario=scenario,
+        washout=washout_name,
         dt_s=dt,
-        t_s=cues.t_s,
+        t_s=t_s,
         reference=ref,
         perceived=per,
         pose_m=pose_meas,
@@ -776,19 +952,21 @@ def run_closed_loop(
         else None,
     }
     if metrics["solver"] is not None:
-        metrics["solver"]["state_source"] = "measured" if measured_state else "own prediction"
+        metrics["solver"]["state_source"] = (
+            "measured" if stepper.measured_state else ("own prediction")
+        )
         # a wall-clock budget makes a fallback (and so the run) depend on machine load
         metrics["solver"]["time_budget_s"] = budget
         metrics["solver"]["deterministic"] = budget is None
-    if washout_errors:
-        metrics["safety"]["washout_exception"] = washout_errors
-        metrics["washout_first_error"] = first_washout_error
+    if stepper.washout_errors:
+        metrics["safety"]["washout_exception"] = stepper.washout_errors
+        metrics["washout_first_error"] = stepper.first_washout_error
     return RunResult(
-        scenario=cues.name,
-        washout=name,
+        scenario=scenario,
+        washout=washout_name,
         dt_s=dt,
         twin_dt_s=twin_dt,
-        t_s=np.asarray(cues.t_s, dtype=float),
+        t_s=t_s,
         aircraft=aircraft,
         reference=ref,
         command=command,
@@ -801,7 +979,9 @@ def run_closed_loop(
         metrics=metrics,
         safety_events=tuple(
             sorted(
-                stage.events + tuple(extra_events) + _saturation_onsets(saturated, dt, t_all[0]),
+                stage.events
+                + tuple(stepper.extra_events)
+                + _saturation_onsets(saturated, dt, t_s[0]),
                 key=lambda e: e[0],
             )
         ),
