@@ -10,8 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from stewart_twin.errors import UserError
-from stewart_twin.frames import FT_TO_M, GRAVITY_MPS2
+from stewart_twin.core.errors import UserError
+from stewart_twin.core.frames import FT_TO_M, GRAVITY_MPS2
 from stewart_twin.live.jsbsim_feed import JSBSimFeed
 from stewart_twin.live.protocols import (
     F_BOUND_MPS2,
@@ -34,7 +34,7 @@ from stewart_twin.live.sender import (
     parse_send_format,
     stroke_counts,
 )
-from stewart_twin.safety import SafetyParams
+from stewart_twin.platform.safety import SafetyParams
 
 
 def _recv_all(rx: Receiver, n: int, timeout_s: float = 2.0) -> None:

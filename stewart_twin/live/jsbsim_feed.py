@@ -1,7 +1,7 @@
 """A real JSBSim flight, paced to the wall clock, sending FGNetFDM packets over UDP.
 
 A source for live runs without a flight simulator (tests, benchmarks, demos): the project's
-socket-free 737 (:class:`~stewart_twin.aircraft.jsbsim_source.FlightModel`), trimmed at
+socket-free 737 (:class:`~stewart_twin.cues.aircraft.jsbsim_source.FlightModel`), trimmed at
 12 000 ft / 280 KCAS, flown with smooth aileron and elevator sines so that every cue channel
 moves, with JSBSim's own output directive ``type="FLIGHTGEAR" protocol="UDP"`` to
 ``HOST:PORT`` at the integration rate. JSBSim has no real-time pacing: :meth:`JSBSimFeed.run`
@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from stewart_twin.aircraft.jsbsim_source import Controls, FlightModel
+from stewart_twin.cues.aircraft.jsbsim_source import Controls, FlightModel
 
 __all__ = ["FEED_PROPERTIES", "FeedRecord", "JSBSimFeed"]
 

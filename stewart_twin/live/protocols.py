@@ -5,9 +5,9 @@ convention: body axes x forward, y right, z down; specific force at rest / in le
 ``(0, 0, -g)``; body rates p, q, r (rad/s); Z-Y-X Euler angles phi, theta, psi (rad). A bad
 datagram raises :class:`PacketError` with a one-line message naming the protocol, the field and
 what is allowed. Values are screened with the same bounds as file cues (the safety layer's
-:class:`~stewart_twin.safety.SafetyParams` ``f_bound_mps2`` (10 g) and ``omega_bound_rad_s``
-(720 deg/s), as used by :func:`~stewart_twin.safety.validate_cues`); angles and times must be
-finite.
+:class:`~stewart_twin.platform.safety.SafetyParams` ``f_bound_mps2`` (10 g) and
+``omega_bound_rad_s`` (720 deg/s), as used by
+:func:`~stewart_twin.platform.safety.validate_cues`); angles and times must be finite.
 
 FGNetFDM (``fgnetfdm``)
 -----------------------
@@ -42,7 +42,7 @@ time, so ``t_s`` is ``None``.
 
 Cue line (``line``)
 -------------------
-One ASCII/UTF-8 line in the cue CSV schema of :mod:`stewart_twin.aircraft.csv_source`:
+One ASCII/UTF-8 line in the cue CSV schema of :mod:`stewart_twin.cues.csv_source`:
 ``t_s,fx_mps2,fy_mps2,fz_mps2,p_rad_s,q_rad_s,r_rad_s[,phi_rad,theta_rad,psi_rad]`` (7 or 10
 numbers, comma separated, an optional trailing newline). The header line itself is accepted
 and yields ``None`` (:func:`decode_line` callers skip it).
@@ -58,9 +58,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from stewart_twin.errors import UserError
-from stewart_twin.frames import FT_TO_M, GRAVITY_MPS2
-from stewart_twin.safety import SafetyParams
+from stewart_twin.core.errors import UserError
+from stewart_twin.core.frames import FT_TO_M, GRAVITY_MPS2
+from stewart_twin.platform.safety import SafetyParams
 
 F64 = NDArray[np.float64]
 

@@ -29,7 +29,7 @@ import time
 from dataclasses import asdict, dataclass
 from urllib.parse import urlsplit
 
-from stewart_twin.errors import UserError
+from stewart_twin.core.errors import UserError
 from stewart_twin.live.protocols import DECODERS, CuePacket, PacketError
 
 __all__ = ["ListenAddress", "Received", "Receiver", "ReceiverCounters", "parse_udp_url"]

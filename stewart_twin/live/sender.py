@@ -40,9 +40,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stewart_twin.errors import UserError
-from stewart_twin.kinematics import GEOMETRY
+from stewart_twin.core.errors import UserError
 from stewart_twin.live.receiver import ListenAddress, parse_udp_url
+from stewart_twin.platform.kinematics import GEOMETRY
 
 F64 = NDArray[np.float64]
 

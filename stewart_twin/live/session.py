@@ -6,7 +6,7 @@ One tick per washout period (100 Hz), scheduled on ``time.perf_counter()``:
    wins, and hold it on the washout grid (zero-order hold: sample ``k`` at ``t = k dt`` is the
    newest cue at that tick; the washout always sees uniform time, whatever the source's);
 2. one closed-loop period through the *same* stepper as the batch loop
-   (:class:`stewart_twin.pipeline.LoopStepper`: washout, leg stage with the safety layer, the
+   (:class:`stewart_twin.loop.LoopStepper`: washout, leg stage with the safety layer, the
    MuJoCo twin at 1 kHz), the leg command going out (:class:`~stewart_twin.live.sender.LegSender`)
    before the twin steps.
 
@@ -20,7 +20,7 @@ receiver. Malformed packets are counted and ignored.
 
 Stop (``duration_s``, or the ``stop`` event set by SIGINT / SIGTERM in the CLI): the safety
 layer parks the platform (the batch loop's park tail, paced to the clock and sent), then the
-result is assembled exactly like a batch run (:func:`stewart_twin.pipeline.finish_run`), with
+result is assembled exactly like a batch run (:func:`stewart_twin.loop.finish_run`), with
 ``metrics["live"]`` (:func:`live_metrics`).
 
 Timing figures (all in ms in the metrics):
@@ -48,12 +48,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stewart_twin.errors import UserError
-from stewart_twin.frames import GRAVITY_MPS2
+from stewart_twin.core.errors import UserError
+from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.cues import AircraftCues, CueSample
 from stewart_twin.live.receiver import Received, Receiver
 from stewart_twin.live.sender import FLAG_ENGAGED, FLAG_PARKING, LegSender
-from stewart_twin.pipeline import (
-    DEFAULT_WASHOUT_DT_S,
+from stewart_twin.loop import (
     LegCommand,
     LegStage,
     LoopConfig,
@@ -61,10 +61,10 @@ from stewart_twin.pipeline import (
     LoopStepper,
     RunResult,
     finish_run,
-    make_washout,
 )
-from stewart_twin.safety import SafetyLayer, SafetyParams
-from stewart_twin.washout.base import CueSample, Washout
+from stewart_twin.platform.safety import SafetyLayer, SafetyParams
+from stewart_twin.registry import DEFAULT_WASHOUT_DT_S, make_washout
+from stewart_twin.washout.base import Washout
 
 F64 = NDArray[np.float64]
 
@@ -164,20 +164,15 @@ def make_live_washout(name: str, dt_s: float, mpc_budget_s: float) -> Washout:
     """
     if name not in LIVE_WASHOUTS:
         raise UserError(f"--washout {name!r}; allowed live: {', '.join(LIVE_WASHOUTS)}")
-    if name == "mpc":
-        from stewart_twin.washout.mpc import MPCParams, MPCWashout
-
-        return MPCWashout(MPCParams(time_budget_s=mpc_budget_s), dt_s=dt_s)
-    from stewart_twin.cues import AircraftCues
-
-    # the causal factories ignore the cue record; give them a minimal rest record
+    # the causal factories do not read the cue record; give them a minimal rest record
     rest = AircraftCues(
         "live",
         np.array([0.0, dt_s]),
         np.tile([0.0, 0.0, -GRAVITY_MPS2], (2, 1)),
         np.zeros((2, 3)),
     )
-    return make_washout(name, rest, dt_s)
+    params = {"time_budget_s": mpc_budget_s} if name == "mpc" else {}
+    return make_washout(name, rest, dt_s, **params)
 
 
 def _percentiles_ms(values: list[float]) -> dict[str, float | None]:
