@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compare": ("stewart_twin.cli.compare", "run scenarios with every washout; report"),
     "omct": ("stewart_twin.cli.omct", "ICAO objective motion cueing test of a washout"),
     "tune": ("stewart_twin.cli.tune", "tune the classical washout on the FAA scenarios"),
+    "live": ("stewart_twin.cli.live", "run the twin live beside a flight simulator (UDP)"),
 }
 
 

@@ -140,18 +140,9 @@ def _outline(points: np.ndarray) -> list[np.ndarray]:
     return [np.vstack([points, points[:1]])]
 
 
-def write_rrd(result: RunResult, path: Path | str) -> None:
-    """Write the rerun recording of ``result`` to ``path`` (a complete file on return)."""
+def log_scene(rec: rr.RecordingStream) -> None:
+    """Log the static scene: world axes, base and platform joints and outlines, head frame."""
     geom = kinematics.GEOMETRY
-    rec = rr.RecordingStream(
-        APP_ID, recording_id=uuid.uuid5(uuid.NAMESPACE_URL, f"{result.scenario}/{result.washout}")
-    )
-    rec.save(str(path), default_blueprint=blueprint())
-    rec.send_recording_name(f"{result.scenario} / {result.washout}")
-    times = [rr.TimeColumn(TIMELINE, duration=result.t_s)]
-    n = result.t_s.shape[0]
-
-    # -- static scene ---------------------------------------------------------------------
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("world/base", rr.Transform3D(translation=(0.0, 0.0, 0.0)), static=True)
     rec.log(
@@ -180,6 +171,20 @@ def write_rrd(result: RunResult, path: Path | str) -> None:
         rr.TransformAxes3D(0.3),
         static=True,
     )
+
+
+def write_rrd(result: RunResult, path: Path | str) -> None:
+    """Write the rerun recording of ``result`` to ``path`` (a complete file on return)."""
+    geom = kinematics.GEOMETRY
+    rec = rr.RecordingStream(
+        APP_ID, recording_id=uuid.uuid5(uuid.NAMESPACE_URL, f"{result.scenario}/{result.washout}")
+    )
+    rec.save(str(path), default_blueprint=blueprint())
+    rec.send_recording_name(f"{result.scenario} / {result.washout}")
+    times = [rr.TimeColumn(TIMELINE, duration=result.t_s)]
+    n = result.t_s.shape[0]
+
+    log_scene(rec)
 
     # -- animated platform and legs ---------------------------------------------------------
     t_w, r_w = kinematics.pose_to_world(result.pose_m, geom)
