@@ -235,3 +235,21 @@ def test_fuzzed_input_no_crash_counts_park_and_reengage(tmp_path: Path) -> None:
     assert run.metrics["park"]["parked"] is True
     # the pose did move while engaged (the test is not of a parked platform)
     assert np.abs(run.limited_pose[: stale[0]]).max() > 1e-3
+
+
+def test_live_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "none"
+    argv = ["live", "--listen", "tcp://127.0.0.1:5550", "--out", str(out), "--quiet"]
+    assert cli_main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "scheme 'tcp'; allowed: fgnetfdm, xplane11" in err
+    port = _free_udp_port()
+    argv = ["live", "--listen", f"line://127.0.0.1:{port}", "--out", str(out), "--wait-s", "0.3",
+            "--quiet"]  # fmt: skip
+    assert cli_main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no valid packet on line://127.0.0.1:" in err
+    assert not out.exists()
+    argv[-1:] = ["--send-format", "template:7:<Axis1a>", "--quiet"]
+    assert cli_main(argv) == 2
+    assert "--send-format 'template:7:<Axis1a>'; allowed" in capsys.readouterr().err

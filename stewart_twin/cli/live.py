@@ -10,6 +10,11 @@ packet and ends after ``--duration-s`` or on Ctrl-C / SIGTERM: the platform park
 safety layer (in real time, at least the safety layer's park ramp), then ``timeseries.csv``,
 ``metrics.json`` (with ``live``), ``run.rrd`` and ``cues.png`` are written atomically, as by
 ``stewart-twin run``.
+
+BLAS threads: a multi-threaded BLAS on a loaded machine made MPC ticks ten times slower
+(measured: tick p50 23 ms vs 2.2 ms with one thread, 10 s runs on 2 busy cores). The command
+limits BLAS to one thread with ``threadpoolctl`` when it is installed; otherwise it says so
+once, and ``OPENBLAS_NUM_THREADS=1`` in the environment does the same.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import signal
 import sys
 import threading
@@ -106,6 +112,24 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
             signal.signal(s, h)
 
 
+@contextmanager
+def _single_threaded_blas(quiet: bool) -> Iterator[None]:
+    """One BLAS thread for the real-time loop (see the module docstring)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ModuleNotFoundError:
+        if not quiet and os.environ.get("OPENBLAS_NUM_THREADS") != "1":
+            print(
+                "stewart-twin live: note: threadpoolctl not installed; set "
+                "OPENBLAS_NUM_THREADS=1 for steadier real-time ticks",
+                file=sys.stderr,
+            )
+        yield
+        return
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 def run(args: argparse.Namespace, stop: threading.Event | None = None) -> LiveResult:
     """Run ``live`` with parsed ``args`` and write the outputs; returns the result."""
     from stewart_twin.live.receiver import Receiver
@@ -124,7 +148,11 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None) -> LiveRe
     )
     fmt = parse_send_format(args.send_format)
     stop = stop if stop is not None else threading.Event()
-    with _stop_on_signals(stop), Receiver(args.listen) as receiver:
+    with (
+        _stop_on_signals(stop),
+        _single_threaded_blas(args.quiet),
+        Receiver(args.listen) as receiver,
+    ):
         sender = LegSender(args.send, fmt) if args.send else None
         stream = None
         try:

@@ -302,7 +302,6 @@ def run_live(
     pacer = _Pacer(dt, stop)
     last_cue = np.concatenate([first.packet.f_mps2, first.packet.omega_rad_s])
     prev_state = ENGAGED
-    pending: Received | None = first
     k = 0
     while not stop.is_set() and (n_limit is None or k < n_limit):
         if k == len(record):
@@ -318,9 +317,6 @@ def run_live(
         t_start = time.perf_counter()
         late.append(t_start - target)
         got = receiver.poll()
-        if got is None and pending is not None:
-            got = pending
-        pending = None
         now_ns = time.time_ns()
         stale = receiver.is_stale(config.stale_s, now_ns)
         last = receiver.last
