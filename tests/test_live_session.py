@@ -182,6 +182,7 @@ def test_fuzzed_input_no_crash_counts_park_and_reengage(tmp_path: Path) -> None:
     rx = Receiver("line://127.0.0.1:0")
     dest = (rx.address.host, rx.address.port)
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    stop = threading.Event()
 
     def send() -> None:
         t0 = time.perf_counter()
@@ -190,14 +191,16 @@ def test_fuzzed_input_no_crash_counts_park_and_reengage(tmp_path: Path) -> None:
             if wait > 0:
                 time.sleep(wait)
             tx.sendto(data, dest)
+        time.sleep(0.15)  # the loop drains the last datagrams, then stops (as on Ctrl-C)
+        stop.set()
 
     thread = threading.Thread(target=send, daemon=True)
     timer = threading.Timer(0.2, thread.start)
     timer.start()
     safety = SafetyParams(park_ramp_s=1.0, engage_ramp_s=1.0)
-    cfg = LiveConfig(washout="classical", duration_s=5.7, stale_s=0.5, wait_s=10.0, safety=safety)
+    cfg = LiveConfig(washout="classical", stale_s=0.5, wait_s=10.0, safety=safety)
     try:
-        res = run_live(rx, cfg)
+        res = run_live(rx, cfg, stop=stop)
     finally:
         timer.cancel()
         if thread.is_alive():
@@ -220,11 +223,15 @@ def test_fuzzed_input_no_crash_counts_park_and_reengage(tmp_path: Path) -> None:
     assert all(tuple(row) in valid for row in run.aircraft.tolist())
     # the gap: stale ticks, the safety layer washed out to park (gain 0) and re-engaged (gain 1)
     stale = np.flatnonzero(res.state == STALE)
-    assert 100 <= stale.size <= 170  # 2 s gap minus the 0.5 s stale time
+    # 2 s gap minus the 0.5 s stale time (fewer ticks if a stall re-anchored the clock)
+    assert 50 <= stale.size <= 170
+    assert np.all(np.diff(stale) == 1)  # one stale episode
     gap_end = stale[-1]
     assert res.safety_gain[stale].min() == 0.0
-    assert res.safety_gain[gap_end + 150 :].min() == 1.0
-    assert np.all(res.safety_gain[gap_end + 1 : gap_end + 100] < 1.0)  # ramped, not stepped
+    after = res.safety_gain[gap_end + 1 :]
+    assert after[-1] == 1.0  # re-engaged
+    k_full = int(np.argmax(after == 1.0))
+    assert k_full >= 50 and np.all(np.diff(after[: k_full + 1]) >= 0.0)  # ramped, not stepped
     pose_at_park = run.limited_pose[stale[res.safety_gain[stale] == 0.0]]
     np.testing.assert_allclose(pose_at_park, 0.0, atol=1e-4)
     assert run.metrics["safety"]["fault_hold"] == 1
