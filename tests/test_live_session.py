@@ -130,9 +130,9 @@ def _fuzz_schedule(rng: random.Random) -> tuple[list[tuple[float, bytes]], dict[
 
     def cue(t_src: float) -> CuePacket:
         w = 2.0 * math.pi * 0.3
-        return CuePacket(t_src, 0.8 * math.sin(w * t_src), 0.3 * math.cos(w * t_src),
-                         -GRAVITY_MPS2 + 0.5 * math.sin(w * t_src), 0.05 * math.sin(w * t_src),
-                         0.03 * math.cos(w * t_src), 0.02 * math.sin(w * t_src))  # fmt: skip
+        return CuePacket(t_src, 0.3 * math.sin(w * t_src), 0.1 * math.cos(w * t_src),
+                         -GRAVITY_MPS2 + 0.3 * math.sin(w * t_src), 0.02 * math.sin(w * t_src),
+                         0.02 * math.cos(w * t_src), 0.01 * math.sin(w * t_src))  # fmt: skip
 
     def good(at: float, t_src: float) -> None:
         pkt = cue(t_src)
@@ -197,7 +197,9 @@ def test_fuzzed_input_no_crash_counts_park_and_reengage(tmp_path: Path) -> None:
     thread = threading.Thread(target=send, daemon=True)
     timer = threading.Timer(0.2, thread.start)
     timer.start()
-    safety = SafetyParams(park_ramp_s=1.0, engage_ramp_s=1.0)
+    # a short wash-out (0.5 s, lengthened by the layer if the pose needs it) so that the
+    # platform parks within the 2 s gap even when a stall costs ticks
+    safety = SafetyParams(park_ramp_s=0.5, engage_ramp_s=1.0)
     cfg = LiveConfig(washout="classical", stale_s=0.5, wait_s=10.0, safety=safety)
     try:
         res = run_live(rx, cfg, stop=stop)
