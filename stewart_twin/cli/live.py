@@ -11,10 +11,8 @@ safety layer (in real time, at least the safety layer's park ramp), then ``times
 ``metrics.json`` (with ``live``), ``run.rrd`` and ``cues.png`` are written atomically, as by
 ``stewart-twin run``.
 
-BLAS threads: a multi-threaded BLAS on a loaded machine made MPC ticks ten times slower
-(measured: tick p50 23 ms vs 2.2 ms with one thread, 10 s runs on 2 busy cores). The command
-limits BLAS to one thread with ``threadpoolctl`` when it is installed; otherwise it says so
-once, and ``OPENBLAS_NUM_THREADS=1`` in the environment does the same.
+BLAS runs on one thread (``threadpoolctl``): the loop's matrices are small, and a multi-threaded
+BLAS competing for the cores makes ticks late (the measurement is in the README).
 """
 
 from __future__ import annotations
@@ -22,7 +20,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import os
 import signal
 import sys
 import threading
@@ -113,19 +110,10 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
 
 
 @contextmanager
-def _single_threaded_blas(quiet: bool) -> Iterator[None]:
+def _single_threaded_blas() -> Iterator[None]:
     """One BLAS thread for the real-time loop (see the module docstring)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ModuleNotFoundError:
-        if not quiet and os.environ.get("OPENBLAS_NUM_THREADS") != "1":
-            print(
-                "stewart-twin live: note: threadpoolctl not installed; set "
-                "OPENBLAS_NUM_THREADS=1 for steadier real-time ticks",
-                file=sys.stderr,
-            )
-        yield
-        return
+    from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=1, user_api="blas"):
         yield
 
@@ -150,7 +138,7 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None) -> LiveRe
     stop = stop if stop is not None else threading.Event()
     with (
         _stop_on_signals(stop),
-        _single_threaded_blas(args.quiet),
+        _single_threaded_blas(),
         Receiver(args.listen) as receiver,
     ):
         sender = LegSender(args.send, fmt) if args.send else None
