@@ -9,7 +9,8 @@ Schema (every key optional unless noted; units in the key names)::
     name = "nose_low"              # default: the file stem
     description = "..."
     upset = "nose_low"             # jsbsim: required; nose_low | nose_high | bank_nose_low |
-                                   #         bank_nose_high
+                                   #   bank_nose_high (the FAA four) | level (hold level flight
+                                   #   after the lead-in) | wake (level, then a [wake] encounter)
     duration_s = 45.0              # jsbsim: 5-600 (default 60); csv: optional crop
     washout_rate_hz = 100.0        # 10-1000
 
@@ -20,12 +21,12 @@ Schema (every key optional unless noted; units in the key names)::
     [aircraft]
     type = "737"                   # 737 | A320
     weight_lb = 130000.0           # 737: 107000-139000, A320: 141000-172000
-    altitude_ft = 12000.0          # 3000-41000
+    altitude_ft = 12000.0          # 1000-41000; 3000-41000 for the FAA upsets
     speed_kcas = 250.0             # 150-340
     heading_deg = 90.0             # 0-360
 
     [entry]
-    mode = "fly-in"                # fly-in | direct
+    mode = "fly-in"                # fly-in | direct (direct: FAA upsets only)
     lead_in_s = 2.0                # trimmed level flight before a fly-in entry
     nz_g = 0.2                     # load factor of the pitch entry
     bank_deg = 0.0                 # bank of the roll entry (sign: direction); |.| > 45 for bank_*
@@ -46,9 +47,21 @@ Schema (every key optional unless noted; units in the key names)::
     target_speed_kcas = 250.0      # default: aircraft.speed_kcas
 
     [turbulence]
-    seed = 1                       # deterministic gusts
-    sigma_fps = 3.0                # 0 switches them off
-    tau_s = 1.5
+    model = "gusts"                # gusts (own smooth gusts) | dryden | tustin (JSBSim's
+                                   #   MIL-F-8785C models; see cues.aircraft.disturbances)
+    seed = 1                       # gusts: 0-2**63-1; dryden / tustin: 1-2147483646
+    sigma_fps = 3.0                # gusts only: 0-20 (default 3), 0 switches them off
+    tau_s = 1.5                    # gusts only: 0.1-20 (default 1.5)
+    severity = "moderate"          # dryden / tustin, required: light | moderate | severe
+                                   #   (probability of exceedance 1e-2 | 1e-3 | 1e-5)
+    wind_20ft_kt = 30.0            # dryden / tustin: 0-60, wind 20 ft above ground that sets
+                                   #   the intensity below 2000 ft AGL (default 15 | 30 | 45)
+
+    [wake]                         # upset = "wake" only; every key optional
+    t_s = 10.0                     # start of the encounter: 0-600 (default 10)
+    duration_s = 2.0               # length of the sin^2 pulse: 0.5-10 (default 2)
+    roll_moment_ftlb = 1.2e6       # peak rolling moment, > 0 rolls right: |.| <= 5e6
+    downwash_fps = 10.0            # peak vertical wind, > 0 down: -40 to 40
 """
 
 from __future__ import annotations
@@ -64,8 +77,20 @@ from typing import Any
 from stewart_twin.core.errors import ConvergenceError, SimulationError, UserError
 from stewart_twin.core.resources import SCENARIOS_DIR
 from stewart_twin.cues import AircraftCues
+from stewart_twin.cues.aircraft.disturbances import (
+    DEFAULT_WAKE,
+    JSBSIM_SEED_RANGE,
+    SEVERITY_INDEX,
+    TURBULENCE_MODELS,
+)
 from stewart_twin.cues.aircraft.jsbsim_source import AIRCRAFT
-from stewart_twin.cues.aircraft.pilot import ENTRY_MODES, FAA_BANK_DEG, UPSET_KINDS, PilotConfig
+from stewart_twin.cues.aircraft.pilot import (
+    ENTRY_MODES,
+    FAA_BANK_DEG,
+    FLIGHT_KINDS,
+    UPSET_KINDS,
+    PilotConfig,
+)
 
 FAA_SCENARIOS: tuple[str, ...] = ("nose_low", "nose_high", "bank_nose_low", "bank_nose_high")
 """The four FAA upset scenarios bundled in ``scenarios/``."""
@@ -90,7 +115,7 @@ SCHEMA: dict[str, dict[str, _Field]] = {
     "": {
         "name": _F("name", str, ""),
         "description": _F("description", str, ""),
-        "upset": _F("upset", str, None, choices=UPSET_KINDS),
+        "upset": _F("upset", str, None, choices=FLIGHT_KINDS),
         "duration_s": _F("duration_s", float, None, 5.0, 600.0),
         "washout_rate_hz": _F("washout_rate_hz", float, 100.0, 10.0, 1000.0),
     },
@@ -101,7 +126,7 @@ SCHEMA: dict[str, dict[str, _Field]] = {
     "aircraft": {
         "type": _F("aircraft", str, "737", choices=tuple(AIRCRAFT)),
         "weight_lb": _F("weight_lb", float, 130_000.0, 107_000.0, 172_000.0),
-        "altitude_ft": _F("altitude_ft", float, 12_000.0, 3_000.0, 41_000.0),
+        "altitude_ft": _F("altitude_ft", float, 12_000.0, 1_000.0, 41_000.0),
         "speed_kcas": _F("speed_kcas", float, 250.0, 150.0, 340.0),
         "heading_deg": _F("heading_deg", float, 90.0, 0.0, 360.0),
     },
@@ -135,12 +160,25 @@ SCHEMA: dict[str, dict[str, _Field]] = {
         "target_speed_kcas": _F("target_speed_kcas", float, None, 150.0, 340.0),
     },
     "turbulence": {
+        "model": _F("turbulence_model", str, "gusts", choices=TURBULENCE_MODELS),
         "seed": _F("turbulence_seed", int, 0, 0, 2**63 - 1),
-        "sigma_fps": _F("turbulence_sigma_fps", float, 3.0, 0.0, 20.0),
-        "tau_s": _F("turbulence_tau_s", float, 1.5, 0.1, 20.0),
+        "sigma_fps": _F("turbulence_sigma_fps", float, None, 0.0, 20.0),
+        "tau_s": _F("turbulence_tau_s", float, None, 0.1, 20.0),
+        "severity": _F("turbulence_severity", str, None, choices=tuple(SEVERITY_INDEX)),
+        "wind_20ft_kt": _F("turbulence_wind_20ft_kt", float, None, 0.0, 60.0),
+    },
+    "wake": {
+        "t_s": _F("wake_t_s", float, None, 0.0, 600.0),
+        "duration_s": _F("wake_duration_s", float, None, 0.5, 10.0),
+        "roll_moment_ftlb": _F("wake_roll_moment_ftlb", float, None, -5.0e6, 5.0e6),
+        "downwash_fps": _F("wake_downwash_fps", float, None, -40.0, 40.0),
     },
 }
 """TOML section -> key -> field spec; ``""`` is the top level."""
+
+FAA_MIN_ALTITUDE_FT: float = 3_000.0
+"""Lowest start altitude of an FAA upset (ft): the recoveries lose up to about 2000 ft."""
+_WAKE_KEYS: tuple[str, ...] = ("t_s", "duration_s", "roll_moment_ftlb", "downwash_fps")
 
 _BY_ATTR: dict[str, tuple[str, _Field]] = {
     f.attr: (f"{sec}.{key}" if sec else key, f) for sec, keys in SCHEMA.items()
@@ -153,10 +191,13 @@ class Scenario:
     """A validated scenario (see the module docstring for the TOML schema and ranges).
 
     Field names are the TOML keys with their section where ambiguous (``entry_nz_g``,
-    ``recovery_roll_rate_deg_s``, ``turbulence_seed`` ...); ``source`` is the source kind;
-    ``csv_path`` is absolute; ``path`` is the TOML (or CSV) the scenario came from.
-    ``target_speed_kcas`` defaults to ``speed_kcas``; ``duration_s`` of a CSV scenario may be
-    None (the whole file). Bad values raise ValueError naming the TOML field and its range.
+    ``recovery_roll_rate_deg_s``, ``turbulence_seed``, ``wake_t_s`` ...); ``source`` is the
+    source kind; ``csv_path`` is absolute; ``path`` is the TOML (or CSV) the scenario came from.
+    None means "not given": ``target_speed_kcas`` defaults to ``speed_kcas``, the gusts to
+    ``sigma_fps = 3``, ``tau_s = 1.5``, a wake to
+    :data:`~stewart_twin.cues.aircraft.disturbances.DEFAULT_WAKE`; ``duration_s`` of a CSV
+    scenario may be None (the whole file). Bad values raise ValueError naming the TOML field
+    and its range.
     """
 
     name: str
@@ -188,9 +229,16 @@ class Scenario:
     recovery_roll_rate_deg_s: float = _PILOT["recovery_roll_rate_deg_s"]
     alpha_max_deg: float = _PILOT["alpha_max_deg"]
     target_speed_kcas: float | None = None
+    turbulence_model: str = "gusts"
     turbulence_seed: int = 0
-    turbulence_sigma_fps: float = 3.0
-    turbulence_tau_s: float = 1.5
+    turbulence_sigma_fps: float | None = None
+    turbulence_tau_s: float | None = None
+    turbulence_severity: str | None = None
+    turbulence_wind_20ft_kt: float | None = None
+    wake_t_s: float | None = None
+    wake_duration_s: float | None = None
+    wake_roll_moment_ftlb: float | None = None
+    wake_downwash_fps: float | None = None
     path: Path | None = None
 
     def __post_init__(self) -> None:
@@ -212,7 +260,19 @@ class Scenario:
         if self.csv_path is not None:
             raise ValueError("source.path is only allowed with source.kind = 'csv'")
         if self.upset is None:
-            raise ValueError(f"upset is required for a jsbsim scenario ({', '.join(UPSET_KINDS)})")
+            raise ValueError(f"upset is required for a jsbsim scenario ({', '.join(FLIGHT_KINDS)})")
+        faa = self.upset in UPSET_KINDS
+        if faa and self.altitude_ft < FAA_MIN_ALTITUDE_FT:
+            raise ValueError(
+                f"aircraft.altitude_ft = {self.altitude_ft:g} is out of range "
+                f"[{FAA_MIN_ALTITUDE_FT:g}, 41000] for an FAA upset"
+            )
+        if not faa and self.entry_mode == "direct":
+            raise ValueError(
+                f"entry.mode = 'direct' needs an FAA upset, not upset = {self.upset!r}"
+            )
+        self._check_turbulence()
+        self._check_wake()
         info = AIRCRAFT[self.aircraft]
         if not info.min_weight_lb <= self.weight_lb <= info.max_weight_lb:
             raise ValueError(
@@ -224,6 +284,55 @@ class Scenario:
                 f"entry.bank_deg = {self.entry_bank_deg:g} must exceed {FAA_BANK_DEG:g} deg in "
                 f"magnitude for a {self.upset} scenario"
             )
+
+    def _check_turbulence(self) -> None:
+        model = self.turbulence_model
+        if model == "gusts":
+            for key in ("severity", "wind_20ft_kt"):
+                if getattr(self, f"turbulence_{key}") is not None:
+                    raise ValueError(
+                        f"turbulence.{key} applies only to model = 'dryden' or 'tustin', "
+                        f"not {model!r}"
+                    )
+            return
+        for key in ("sigma_fps", "tau_s"):
+            if getattr(self, f"turbulence_{key}") is not None:
+                raise ValueError(f"turbulence.{key} applies only to model = 'gusts', not {model!r}")
+        if self.turbulence_severity is None:
+            raise ValueError(
+                f"turbulence.severity is required for model = {model!r} "
+                f"({', '.join(SEVERITY_INDEX)})"
+            )
+        lo, hi = JSBSIM_SEED_RANGE
+        if not lo <= self.turbulence_seed <= hi:
+            raise ValueError(
+                f"turbulence.seed = {self.turbulence_seed} is out of range [{lo}, {hi}] for "
+                f"model = {model!r}"
+            )
+
+    def _check_wake(self) -> None:
+        given = [k for k in _WAKE_KEYS if getattr(self, f"wake_{k}") is not None]
+        if self.upset != "wake":
+            if given:
+                raise ValueError(f"wake.{given[0]} applies only to upset = 'wake'")
+            return
+        start = self.wake.t_s + self.recognition_delay_s
+        if start >= self.effective_duration_s:
+            raise ValueError(
+                f"wake.t_s + recovery.recognition_delay_s = {start:g} s must be before the end "
+                f"of the flight (duration_s = {self.effective_duration_s:g})"
+            )
+
+    @property
+    def wake(self):  # -> WakeEncounter | None
+        """The encounter of ``upset = "wake"`` (a ``disturbances.WakeEncounter``), else None."""
+        if self.upset != "wake":
+            return None
+        return dataclasses.replace(
+            DEFAULT_WAKE,
+            **{k: getattr(self, f"wake_{k}") for k in _WAKE_KEYS
+               if getattr(self, f"wake_{k}") is not None},
+        )  # fmt: skip
 
     @property
     def effective_duration_s(self) -> float | None:
@@ -376,6 +485,7 @@ def flight_setup(scenario: Scenario):  # -> FlightSetup (import kept local)
         max_bank_nose_high_deg=s.max_bank_nose_high_deg,
         recovery_roll_rate_deg_s=s.recovery_roll_rate_deg_s,
         alpha_max_deg=s.alpha_max_deg,
+        wake_onset_s=s.wake.t_s if s.wake is not None else 0.0,
     )
     return FlightSetup(
         name=s.name,
@@ -389,8 +499,12 @@ def flight_setup(scenario: Scenario):  # -> FlightSetup (import kept local)
         direct_theta_deg=s.direct_theta_deg,
         direct_phi_deg=s.direct_phi_deg,
         turbulence_seed=s.turbulence_seed,
-        turbulence_sigma_fps=s.turbulence_sigma_fps,
-        turbulence_tau_s=s.turbulence_tau_s,
+        turbulence_sigma_fps=3.0 if s.turbulence_sigma_fps is None else s.turbulence_sigma_fps,
+        turbulence_tau_s=1.5 if s.turbulence_tau_s is None else s.turbulence_tau_s,
+        turbulence_model=s.turbulence_model,
+        turbulence_severity=s.turbulence_severity,
+        turbulence_wind_20ft_kt=s.turbulence_wind_20ft_kt,
+        wake=s.wake,
     )
 
 
@@ -458,5 +572,14 @@ def scenario_cues(scenario: Scenario, dt_s: float | None = None) -> AircraftCues
 
 
 def with_entry_mode(scenario: Scenario, mode: str) -> Scenario:
-    """A copy of ``scenario`` entering its upset in ``mode`` (``fly-in`` or ``direct``)."""
-    return dataclasses.replace(scenario, entry_mode=mode)
+    """A copy of ``scenario`` entering its upset in ``mode`` (``fly-in`` or ``direct``).
+
+    Raises
+    ------
+    UserError
+        If the mode does not apply to the scenario (``direct`` for level flight or a wake).
+    """
+    try:
+        return dataclasses.replace(scenario, entry_mode=mode)
+    except ValueError as exc:
+        raise UserError(f"{scenario.path or scenario.name}: {exc}") from None

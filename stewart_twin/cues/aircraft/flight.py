@@ -1,8 +1,11 @@
 """Fly one upset scenario in JSBSim with the recovery pilot and record the pilot-station cues.
 
 :func:`fly` is the one entry point: it trims, enters the upset (fly-in or direct), lets the
-scripted pilot recover, adds seeded light turbulence, and returns the cues at the flight model
-rate (:data:`~stewart_twin.cues.aircraft.jsbsim_source.FLIGHT_RATE_HZ`), ``t_s`` starting at 0.
+scripted pilot recover, adds seeded turbulence and an optional wake-vortex encounter, and
+returns the cues at the flight model rate
+(:data:`~stewart_twin.cues.aircraft.jsbsim_source.FLIGHT_RATE_HZ`), ``t_s`` starting at 0.
+The turbulence models and the wake encounter are described in
+:mod:`stewart_twin.cues.aircraft.disturbances`.
 """
 
 from __future__ import annotations
@@ -15,6 +18,15 @@ from scipy.signal import lfilter
 
 from stewart_twin.core.errors import SimulationError
 from stewart_twin.cues import AircraftCues
+from stewart_twin.cues.aircraft.disturbances import (
+    DEFAULT_WIND_20FT_KT,
+    JSBSIM_SEED_RANGE,
+    JSBSIM_TURB_TYPE,
+    KT_FPS,
+    SEVERITY_INDEX,
+    TURBULENCE_MODELS,
+    WakeEncounter,
+)
 from stewart_twin.cues.aircraft.jsbsim_source import FLIGHT_RATE_HZ, FlightModel, TrimResult
 from stewart_twin.cues.aircraft.pilot import PilotConfig, RecoveryPilot
 
@@ -54,6 +66,15 @@ class FlightSetup:
         RMS of the horizontal gust components (ft/s); vertical is 0.7 of it; 0 switches off.
     turbulence_tau_s : float
         Correlation time of the first-order (Dryden-like) gust filter (s).
+    turbulence_model : str
+        One of :data:`TURBULENCE_MODELS`; ``gusts`` uses the two fields above, the JSBSim
+        models ``turbulence_severity`` and ``turbulence_wind_20ft_kt``; both use the seed.
+    turbulence_severity : str or None
+        ``light``, ``moderate`` or ``severe`` (:data:`SEVERITY_INDEX`); JSBSim models only.
+    turbulence_wind_20ft_kt : float or None
+        Wind 20 ft above ground (kt); default :data:`DEFAULT_WIND_20FT_KT` of the severity.
+    wake : WakeEncounter or None
+        The wake-vortex encounter, if any.
     """
 
     name: str
@@ -69,6 +90,27 @@ class FlightSetup:
     turbulence_seed: int = 0
     turbulence_sigma_fps: float = 3.0
     turbulence_tau_s: float = 1.5
+    turbulence_model: str = "gusts"
+    turbulence_severity: str | None = None
+    turbulence_wind_20ft_kt: float | None = None
+    wake: WakeEncounter | None = None
+
+    def __post_init__(self) -> None:
+        model = self.turbulence_model
+        if model not in TURBULENCE_MODELS:
+            raise ValueError(f"turbulence_model must be one of {TURBULENCE_MODELS}, got {model!r}")
+        if model != "gusts":
+            if self.turbulence_severity not in SEVERITY_INDEX:
+                raise ValueError(
+                    f"turbulence_severity must be one of {tuple(SEVERITY_INDEX)} for the "
+                    f"{model} model, got {self.turbulence_severity!r}"
+                )
+            lo, hi = JSBSIM_SEED_RANGE
+            if not lo <= self.turbulence_seed <= hi:
+                raise ValueError(
+                    f"turbulence_seed must be in [{lo}, {hi}] for the {model} model, "
+                    f"got {self.turbulence_seed}"
+                )
 
 
 @dataclass(frozen=True)
@@ -81,18 +123,19 @@ class FlightResult:
         Pilot-station cues, extras :data:`EXTRA_CHANNELS`, phase per sample; ``t_s`` from 0.
     trim : TrimResult
         The trimmed start.
-    upset_time_s : float
-        When the FAA criterion was met (s; 0 for a direct entry).
-    recovery_start_s : float
-        First recovery input, after the recognition delay (s).
+    upset_time_s : float or None
+        When the FAA criterion was met, or the wake encounter began (s; 0 for a direct entry;
+        None for level flight).
+    recovery_start_s : float or None
+        First recovery input, after the recognition delay (s; None for level flight).
     settled_time_s : float or None
         When the pilot first reached the recovered tolerance (s).
     """
 
     cues: AircraftCues
     trim: TrimResult
-    upset_time_s: float
-    recovery_start_s: float
+    upset_time_s: float | None
+    recovery_start_s: float | None
     settled_time_s: float | None
 
 
@@ -153,10 +196,25 @@ def fly(setup: FlightSetup) -> FlightResult:
         )
     pilot = RecoveryPilot(setup.pilot, trim, dt)
     n = int(round(setup.duration_s * FLIGHT_RATE_HZ)) + 1
-    gusts = gust_series(
-        n, dt, setup.turbulence_seed, setup.turbulence_sigma_fps, setup.turbulence_tau_s
-    )
+    if setup.turbulence_model == "gusts":
+        gusts = gust_series(
+            n, dt, setup.turbulence_seed, setup.turbulence_sigma_fps, setup.turbulence_tau_s
+        )
+    else:
+        gusts = np.zeros((n, 3))
+        sev = setup.turbulence_severity
+        wind_kt = setup.turbulence_wind_20ft_kt
+        model.start_turbulence(
+            JSBSIM_TURB_TYPE[setup.turbulence_model],
+            SEVERITY_INDEX[sev],
+            (DEFAULT_WIND_20FT_KT[sev] if wind_kt is None else wind_kt) * KT_FPS,
+            setup.turbulence_seed,
+        )
     t = np.arange(n, dtype=np.float64) * dt
+    wake = setup.wake
+    if wake is not None:
+        pulse = wake.shape(t)
+        wake_moment, wake_wash = wake.roll_moment_ftlb * pulse, wake.downwash_fps * pulse
     f = np.empty((n, 3))
     omega = np.empty((n, 3))
     euler = np.empty((n, 3))
@@ -184,6 +242,9 @@ def fly(setup: FlightSetup) -> FlightResult:
             break
         psi = s.euler_rad[2]
         g_along, g_across, g_down = gusts[k]
+        if wake is not None:
+            g_down += wake_wash[k]
+            model.set_roll_moment_ftlb(wake_moment[k])
         model.set_gust_ned_fps(
             g_along * math.cos(psi) - g_across * math.sin(psi),
             g_along * math.sin(psi) + g_across * math.cos(psi),
@@ -201,7 +262,9 @@ def fly(setup: FlightSetup) -> FlightResult:
         extras={name: np.ascontiguousarray(extras[:, j]) for j, name in enumerate(EXTRA_CHANNELS)},
         phase=tuple(phases),
     )
-    if pilot.upset_time_s is None or pilot.recovery_start_s is None:
+    if setup.pilot.upset != "level" and (
+        pilot.upset_time_s is None or pilot.recovery_start_s is None
+    ):
         raise SimulationError(
             f"{setup.name}: duration {setup.duration_s:g} s ended before the recovery began "
             f"(phase {pilot.phase!r})"

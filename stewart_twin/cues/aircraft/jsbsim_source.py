@@ -2,10 +2,11 @@
 
 The aircraft definitions are loaded from :data:`AIRCRAFT_DATA_DIR`, the project's own copy of
 JSBSim's bundled 737 and A320 (engines and systems still come from the installed package). The
-copy differs from the bundled XML in two ways only (see :func:`make_socket_free_xml`): the
+copy differs from the bundled XML in three ways only (see :func:`make_socket_free_xml`): the
 ``<input>`` / ``<output>`` socket blocks are removed (the bundled 737 opens a telnet TCP port on
-all interfaces and a UDP port), and a ``payload`` point mass at the empty-weight CG is added so
-that a scenario can set the gross weight.
+all interfaces and a UDP port), a ``payload`` point mass at the empty-weight CG is added so
+that a scenario can set the gross weight, and an ``<external_reactions>`` block adds a body-axis
+rolling moment (:data:`WAKE_MOMENT_PROPERTY`, 0 unless a wake encounter sets it).
 
 Pilot-station specific force
 ----------------------------
@@ -80,12 +81,25 @@ AIRCRAFT: dict[str, AircraftInfo] = {
 # --- the socket-free copy -------------------------------------------------------------------
 
 
+WAKE_MOMENT_PROPERTY: str = "external_reactions/wake_roll/magnitude-lbsft"
+"""Rolling moment about the body x axis added by the aircraft copy (ft lbf; > 0 rolls right)."""
+
+_WAKE_REACTIONS_XML = """    <external_reactions>
+        <moment name="wake_roll" frame="BODY">
+            <direction> <x> 1 </x> <y> 0 </y> <z> 0 </z> </direction>
+        </moment>
+    </external_reactions>
+</fdm_config>"""
+
+
 def make_socket_free_xml(xml_text: str, payload_location_in: tuple[float, float, float]) -> str:
-    """JSBSim aircraft XML without socket I/O and with a ``payload`` point mass.
+    """JSBSim aircraft XML without socket I/O, with a ``payload`` point mass and a wake moment.
 
     Removes every top-level ``<input ... port=...>`` and ``<output ... type/port=...>`` block
-    (also a commented-out output block), and adds, as the last child of ``<mass_balance>``, a
-    point mass named ``payload`` of 0 lb at ``payload_location_in`` (structural frame, in).
+    (also a commented-out output block), adds, as the last child of ``<mass_balance>``, a
+    point mass named ``payload`` of 0 lb at ``payload_location_in`` (structural frame, in), and,
+    as the last child of ``<fdm_config>``, an ``<external_reactions>`` block with one body-axis
+    rolling moment ``wake_roll`` (:data:`WAKE_MOMENT_PROPERTY`; magnitude 0 until set).
 
     Parameters
     ----------
@@ -115,7 +129,10 @@ def make_socket_free_xml(xml_text: str, payload_location_in: tuple[float, float,
     )
     if text.count("</mass_balance>") != 1:
         raise ValueError("aircraft XML must have exactly one <mass_balance> block")
-    return text.replace("</mass_balance>", payload, 1)
+    if text.count("</fdm_config>") != 1 or "<external_reactions" in text:
+        raise ValueError("aircraft XML must have one <fdm_config> and no <external_reactions>")
+    text = text.replace("</mass_balance>", payload, 1)
+    return text.replace("</fdm_config>", _WAKE_REACTIONS_XML, 1)
 
 
 def regenerate_aircraft_data(dest: Path = AIRCRAFT_DATA_DIR) -> list[Path]:
@@ -284,6 +301,7 @@ class FlightModel:
             "atmosphere/gust-north-fps",
             "atmosphere/gust-east-fps",
             "atmosphere/gust-down-fps",
+            WAKE_MOMENT_PROPERTY,
         ] + [f"fcs/throttle-cmd-norm[{i}]" for i in range(self._n_engines)]
         self._wnodes = {name: pm.get_node(name) for name in write}
         if any(node is None for node in self._wnodes.values()):
@@ -424,6 +442,34 @@ class FlightModel:
         w["atmosphere/gust-north-fps"].set_double_value(north)
         w["atmosphere/gust-east-fps"].set_double_value(east)
         w["atmosphere/gust-down-fps"].set_double_value(down)
+
+    def set_roll_moment_ftlb(self, moment: float) -> None:
+        """External rolling moment about the body x axis (ft lbf; > 0 rolls right)."""
+        self._wnodes[WAKE_MOMENT_PROPERTY].set_double_value(moment)
+
+    def start_turbulence(
+        self, turb_type: int, severity_index: int, wind_20ft_fps: float, seed: int
+    ) -> None:
+        """Switch on JSBSim's own turbulence from now on, seeded.
+
+        Parameters
+        ----------
+        turb_type : int
+            ``atmosphere/turb-type``: 3 MIL-F-8785C Dryden (JSBSim ``ttMilspec``), 4 the same
+            spectrum discretised with the Tustin transform (``ttTustin``).
+        severity_index : int
+            ``atmosphere/turbulence/milspec/severity``: row of the probability-of-exceedance
+            table (3: 1e-2 light, 4: 1e-3 moderate, 6: 1e-5 severe).
+        wind_20ft_fps : float
+            Wind speed 20 ft above ground (ft/s), which sets the intensity below 1000 ft AGL.
+        seed : int
+            ``simulation/randomseed``, in [1, 2**31 - 2] (0 and 2**31 - 1 repeat seed 1).
+        """
+        fdm = self._fdm
+        fdm["simulation/randomseed"] = seed
+        fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = wind_20ft_fps
+        fdm["atmosphere/turbulence/milspec/severity"] = severity_index
+        fdm["atmosphere/turb-type"] = turb_type
 
     def step(self) -> FlightState:
         """Advance one integration step and return the new state."""

@@ -32,6 +32,12 @@ Phases (the label logged with every sample):
 
 Sequences: nose low ``disconnect -> [unload] -> [roll_level] -> pull_up -> level_off ->
 settled``; nose high ``disconnect -> unload -> [roll_level] -> level_off -> settled``.
+
+Besides the FAA upsets, two flights (:data:`FLIGHT_KINDS`): ``level`` holds wings-level flight
+after the lead-in (``trim -> level_off -> settled``, for flights in turbulence), and ``wake``
+does the same until the wake-vortex encounter at ``wake_onset_s``, where the controls are held
+for the recognition delay (``recognition``) and the nose-low sequence follows (the pilot rolls
+wings level, then recovers the flight path).
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ from stewart_twin.cues.aircraft.jsbsim_source import Controls, FlightState, Trim
 
 UPSET_KINDS: tuple[str, ...] = ("nose_low", "nose_high", "bank_nose_low", "bank_nose_high")
 """The four FAA upset scenarios (AC 120-111 / AUPRTA)."""
+FLIGHT_KINDS: tuple[str, ...] = (*UPSET_KINDS, "level", "wake")
+"""Everything the pilot flies: the FAA upsets, level flight, and a wake-vortex encounter."""
 ENTRY_MODES: tuple[str, ...] = ("fly-in", "direct")
 """``fly-in``: scripted manoeuvre from trimmed flight; ``direct``: start in the upset attitude."""
 
@@ -108,9 +116,9 @@ class PilotConfig:
     Attributes
     ----------
     upset : str
-        One of :data:`UPSET_KINDS`.
+        One of :data:`FLIGHT_KINDS`.
     entry_mode : str
-        One of :data:`ENTRY_MODES`.
+        One of :data:`ENTRY_MODES`; ``direct`` only for an FAA upset.
     target_speed_kcas : float
         Speed to return to after the recovery (kt).
     lead_in_s : float
@@ -140,6 +148,8 @@ class PilotConfig:
         Largest roll rate of the recovery (deg/s).
     alpha_max_deg : float
         Angle-of-attack limiter of the elevator loop (deg), below the stall.
+    wake_onset_s : float
+        ``wake``: start of the encounter, where the recognition delay starts (s).
     """
 
     upset: str
@@ -158,12 +168,15 @@ class PilotConfig:
     max_bank_nose_high_deg: float = 60.0
     recovery_roll_rate_deg_s: float = 15.0
     alpha_max_deg: float = 11.0
+    wake_onset_s: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.upset not in UPSET_KINDS:
-            raise ValueError(f"upset must be one of {UPSET_KINDS}, got {self.upset!r}")
+        if self.upset not in FLIGHT_KINDS:
+            raise ValueError(f"upset must be one of {FLIGHT_KINDS}, got {self.upset!r}")
         if self.entry_mode not in ENTRY_MODES:
             raise ValueError(f"entry_mode must be one of {ENTRY_MODES}, got {self.entry_mode!r}")
+        if self.entry_mode == "direct" and self.upset not in UPSET_KINDS:
+            raise ValueError(f"entry_mode 'direct' needs an FAA upset, got {self.upset!r}")
         checks = {
             "target_speed_kcas": (100.0, 400.0),
             "lead_in_s": (0.0, 60.0),
@@ -179,6 +192,7 @@ class PilotConfig:
             "max_bank_nose_high_deg": (0.0, 90.0),
             "recovery_roll_rate_deg_s": (1.0, 40.0),
             "alpha_max_deg": (2.0, 20.0),
+            "wake_onset_s": (0.0, 600.0),
         }
         for name, (lo, hi) in checks.items():
             v = getattr(self, name)
@@ -252,8 +266,10 @@ class RecoveryPilot:
         if self.config.entry_mode == "direct":
             self.phase = "recognition"
             self.upset_time_s = 0.0
+        elif self.config.lead_in_s > 0.0:
+            self.phase = "trim"
         else:
-            self.phase = "trim" if self.config.lead_in_s > 0.0 else "entry"
+            self.phase = "entry" if self.config.upset in UPSET_KINDS else "level_off"
 
     # -- public ------------------------------------------------------------------------------
 
@@ -283,8 +299,17 @@ class RecoveryPilot:
         cfg = self.config
         nose_high = cfg.upset in ("nose_high", "bank_nose_high")
         ph = self.phase
+        if (
+            cfg.upset == "wake"
+            and self.upset_time_s is None
+            and s.t_s >= cfg.wake_onset_s - 0.5 * self.dt_s
+        ):
+            self.upset_time_s = s.t_s
+            self.settled_time_s = None
+            self._enter("recognition")
+            return
         if ph == "trim" and self._t_phase >= cfg.lead_in_s:
-            self._enter("entry")
+            self._enter("entry" if cfg.upset in UPSET_KINDS else "level_off")
             self._loops = _Loops(nz_cmd=s.nz_g)
         elif ph == "entry":
             if faa_upset_met(cfg.upset, s.phi_rad, s.theta_rad):

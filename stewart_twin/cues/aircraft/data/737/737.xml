@@ -854,4 +854,9 @@
  <!-- 6 properties input, + 1 for the time stamp -->
  
 
+    <external_reactions>
+        <moment name="wake_roll" frame="BODY">
+            <direction> <x> 1 </x> <y> 0 </y> <z> 0 </z> </direction>
+        </moment>
+    </external_reactions>
 </fdm_config>

@@ -837,4 +837,9 @@
             </function>
         </axis>
     </aerodynamics>
+    <external_reactions>
+        <moment name="wake_roll" frame="BODY">
+            <direction> <x> 1 </x> <y> 0 </y> <z> 0 </z> </direction>
+        </moment>
+    </external_reactions>
 </fdm_config>
