@@ -9,6 +9,7 @@ import pytest
 
 from stewart_twin.cli import main as cli_main
 from stewart_twin.core.errors import UserError
+from stewart_twin.core.resources import SCENARIOS_DIR
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.csv_source import write_cues_csv
 from stewart_twin.cues.scenario import (
@@ -41,10 +42,100 @@ def test_bundled_scenarios_are_the_faa_four_and_load():
     assert set(FAA_SCENARIOS) <= set(names)
     for p in list_scenarios():
         s = load_scenario(p)
-        assert s.name == p.stem and s.source == "jsbsim" and s.upset == p.stem
-        assert s.washout_rate_hz == 100.0 and 45.0 <= s.effective_duration_s <= 60.0
+        assert s.name == p.stem and s.source == "jsbsim"
+        if p.stem in FAA_SCENARIOS:
+            assert s.upset == p.stem and s.turbulence_model == "gusts"
+        assert s.washout_rate_hz == 100.0 and 40.0 <= s.effective_duration_s <= 60.0
         assert s.aircraft == "737" and s.turbulence_seed > 0
         assert hash(s) == hash(load_scenario(p))  # frozen, hashable, deterministic
+
+
+def test_bundled_turbulence_and_wake_scenarios():
+    names = {p.stem for p in list_scenarios()}
+    for level in ("light", "moderate", "severe"):
+        s = load_scenario(SCENARIOS_DIR / f"turbulence_{level}.toml")
+        assert s.upset == "level" and s.effective_duration_s == 60.0
+        assert s.turbulence_model == "dryden" and s.turbulence_severity == level
+        assert s.altitude_ft == 12000.0 and s.wake is None
+    seeds = {load_scenario(SCENARIOS_DIR / f"turbulence_{v}.toml").turbulence_seed
+             for v in ("light", "moderate", "severe")}  # fmt: skip
+    assert len(seeds) == 3
+    w = load_scenario(SCENARIOS_DIR / "wake_vortex.toml")
+    assert "wake_vortex" in names and w.upset == "wake"
+    assert 1500.0 <= w.altitude_ft <= 2500.0  # low altitude (the ground is at sea level)
+    assert w.wake is not None and w.wake.roll_moment_ftlb > 0.0
+
+
+LEVEL = """
+duration_s = 30.0
+upset = "level"
+
+[aircraft]
+altitude_ft = 12000
+
+[turbulence]
+model = "dryden"
+severity = "moderate"
+seed = 3
+"""
+
+
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        (('model = "dryden"', 'model = "karman"'), "turbulence.model = 'karman' is not one of"),
+        (('model = "dryden"', 'model = "gusts"'), "turbulence.severity applies only to model"),
+        (('severity = "moderate"', ""), "turbulence.severity is required for model = 'dryden'"),
+        (('"moderate"', '"extreme"'), "turbulence.severity = 'extreme' is not one of light,"),
+        (("seed = 3", "seed = 3\nsigma_fps = 4.0"), "turbulence.sigma_fps applies only to model"),
+        (("seed = 3", "seed = 3\ntau_s = 2.0"), "turbulence.tau_s applies only to model = 'gusts'"),
+        (("seed = 3", "seed = 0"), "turbulence.seed = 0 is out of range [1, 2147483646]"),
+        (("seed = 3", "seed = 2147483647"), "out of range [1, 2147483646] for model = 'dryden'"),
+        (("seed = 3", "seed = 3\nwind_20ft_kt = 80"), "turbulence.wind_20ft_kt = 80.0 is out of"),
+        (("seed = 3", "seed = 3\nwind_20ft_kt = 'calm'"), "turbulence.wind_20ft_kt must be a num"),
+        (("altitude_ft = 12000", "altitude_ft = 500"), "aircraft.altitude_ft = 500.0 is out of"),
+        (("[aircraft]", "[wake]\nt_s = 5.0\n[aircraft]"), "wake.t_s applies only to upset = 'wa"),
+        (("[aircraft]", "[entry]\nmode = 'direct'\n[aircraft]"), "'direct' needs an FAA upset"),
+        (('upset = "level"', 'upset = "wake"\n[wake]\nfoo = 1\n'), "unknown key 'wake.foo'"),
+        (('upset = "level"', 'upset = "wake"\n[wake]\nt_s = 29.5\n'), "must be before the end"),
+        (('upset = "level"', 'upset = "wake"\n[wake]\nt_s = -1.0\n'), "wake.t_s = -1.0 is out of"),
+        (('upset = "level"', 'upset = "wake"\n[wake]\nduration_s = 0.1\n'), "[0.5, 10]"),
+        (
+            ('upset = "level"', 'upset = "wake"\n[wake]\nroll_moment_ftlb = 6e6\n'),
+            "wake.roll_moment_ftlb = 6000000.0 is out of range [-5e+06, 5e+06]",
+        ),
+        (('upset = "level"', 'upset = "wake"\n[wake]\ndownwash_fps = 50\n'), "[-40, 40]"),
+    ],
+)
+def test_bad_turbulence_and_wake_fields(tmp_path, edit, needle):
+    p = tmp_path / "bad.toml"
+    p.write_text(LEVEL.replace(*edit))
+    with pytest.raises(UserError) as exc:
+        load_scenario(p)
+    msg = str(exc.value)
+    assert "\n" not in msg and str(p) in msg
+    assert needle in msg
+
+
+def test_faa_upset_in_jsbsim_turbulence_needs_3000_ft(tmp_path):
+    p = tmp_path / "faa.toml"
+    p.write_text(LEVEL.replace('upset = "level"', 'upset = "nose_low"'))
+    assert load_scenario(p).turbulence_model == "dryden"
+    p.write_text(LEVEL.replace('upset = "level"', 'upset = "nose_low"').replace("12000", "2000"))
+    with pytest.raises(UserError, match=r"altitude_ft = 2000 is out of range \[3000, 41000\] for"):
+        load_scenario(p)
+
+
+def test_wake_defaults_and_direct_entry_of_a_wake_is_a_user_error(tmp_path):
+    from stewart_twin.cues.aircraft.disturbances import DEFAULT_WAKE
+    from stewart_twin.cues.scenario import with_entry_mode
+
+    p = tmp_path / "w.toml"
+    p.write_text(LEVEL.replace('upset = "level"', 'upset = "wake"\n[wake]\nt_s = 4.0\n'))
+    s = load_scenario(p)
+    assert s.wake == dataclasses.replace(DEFAULT_WAKE, t_s=4.0)
+    with pytest.raises(UserError, match="'direct' needs an FAA upset"):
+        with_entry_mode(s, "direct")
 
 
 def test_good_toml_with_defaults(tmp_path):
@@ -158,7 +249,7 @@ def test_cli_reports_a_bad_scenario_in_one_line(tmp_path, capsys):
 def test_cli_scenarios_lists_the_four(capsys):
     assert cli_main(["scenarios"]) == 0
     out = capsys.readouterr().out
-    for name in FAA_SCENARIOS:
+    for name in (*FAA_SCENARIOS, "turbulence_light", "turbulence_severe", "wake_vortex"):
         assert name in out
 
 

@@ -21,14 +21,15 @@ def main(args: argparse.Namespace) -> int:
         for p in paths:
             print(p)
         return 0
-    print(f"{'name':<16} {'upset':<15} {'source':<7} {'entry':<7} {'duration':>8}  description")
-    for p in paths:
-        s = load_scenario(p)
+    scenarios = [load_scenario(p) for p in paths]
+    w = max([16, *(len(s.name) for s in scenarios)])
+    print(f"{'name':<{w}} {'upset':<15} {'source':<7} {'entry':<7} {'duration':>8}  description")
+    for s in scenarios:
         dur = s.effective_duration_s
         dur_txt = f"{dur:g} s" if dur is not None else "file"
         entry = s.entry_mode if s.source == "jsbsim" else "-"
         print(
-            f"{s.name:<16} {s.upset or '-':<15} {s.source:<7} {entry:<7} {dur_txt:>8}  "
+            f"{s.name:<{w}} {s.upset or '-':<15} {s.source:<7} {entry:<7} {dur_txt:>8}  "
             f"{s.description}"
         )
     return 0

@@ -60,8 +60,8 @@ Schema (every key optional unless noted; units in the key names)::
     [wake]                         # upset = "wake" only; every key optional
     t_s = 10.0                     # start of the encounter: 0-600 (default 10)
     duration_s = 2.0               # length of the sin^2 pulse: 0.5-10 (default 2)
-    roll_moment_ftlb = 1.2e6       # peak rolling moment, > 0 rolls right: |.| <= 5e6
-    downwash_fps = 10.0            # peak vertical wind, > 0 down: -40 to 40
+    roll_moment_ftlb = 1.0e6       # peak rolling moment (ft lbf), > 0 rolls right: |.| <= 5e6
+    downwash_fps = 10.0            # peak vertical wind (ft/s), > 0 down: -40 to 40
 """
 
 from __future__ import annotations

@@ -78,6 +78,8 @@ class WakeEncounter:
 
 
 DEFAULT_WAKE: WakeEncounter = WakeEncounter(
-    t_s=10.0, duration_s=2.0, roll_moment_ftlb=1.2e6, downwash_fps=10.0
+    t_s=10.0, duration_s=2.0, roll_moment_ftlb=1.0e6, downwash_fps=10.0
 )
-"""The encounter of ``upset = "wake"`` when ``[wake]`` gives no values."""
+"""The encounter of ``upset = "wake"`` when ``[wake]`` gives no values: unopposed, the moment
+rolls a 737 at 110 000 lb and 190 KCAS to about 45 deg of bank 2 s after the onset (peak roll
+rate about 40 deg/s); the down-wash lowers the angle of attack by about 2 deg at its peak."""
