@@ -80,6 +80,7 @@ class WakeEncounter:
 DEFAULT_WAKE: WakeEncounter = WakeEncounter(
     t_s=10.0, duration_s=2.0, roll_moment_ftlb=1.0e6, downwash_fps=10.0
 )
-"""The encounter of ``upset = "wake"`` when ``[wake]`` gives no values: unopposed, the moment
-rolls a 737 at 110 000 lb and 190 KCAS to about 45 deg of bank 2 s after the onset (peak roll
-rate about 40 deg/s); the down-wash lowers the angle of attack by about 2 deg at its peak."""
+"""The encounter of ``upset = "wake"`` when ``[wake]`` gives no values. Unopposed, the moment
+(about twice the full-aileron rolling moment of a 737 at 190 KCAS) rolls a 737 at 110 000 lb and
+190 KCAS through 40-50 deg of bank in the 2 s after the onset; the down-wash lowers the angle of
+attack by about 2 deg at its peak. Measured values in ``docs/turbulence.md``."""
