@@ -64,6 +64,7 @@ from stewart_twin.cues.base import CueSample
 from stewart_twin.perception import scoring
 from stewart_twin.perception.vestibular import TABLE1, perceive
 from stewart_twin.platform import kinematics
+from stewart_twin.platform.head import HEAD_OFFSET_AIRCRAFT_M, head_motion
 from stewart_twin.registry import DEFAULT_WASHOUT_DT_S, make_washout
 from stewart_twin.washout.base import PoseCommand, Washout
 
@@ -401,46 +402,16 @@ def _check_uniform(cues: AircraftCues, dt_s: float) -> None:
         raise UserError(f"{cues.name}: non-finite cue samples")
 
 
-DEFAULT_HEAD_OFFSET_AIRCRAFT_M: F64 = np.array([0.0, 0.0, -1.0])
-"""Head position in the platform frame, aircraft axes (m), when the twin does not say."""
-
-
-def ideal_head_motion(pose: F64, dt_s: float, head_offset_aircraft_m: F64) -> F64:
-    """Head specific force and body rate (N, 6) of a platform that follows ``pose`` exactly.
-
-    Rigid-body kinematics, no dynamics: head position ``p = pose[:3] + R(euler) r_head`` in the
-    neutral-aligned aircraft frame (z down), acceleration by second-order central differences,
-    specific force ``f = R^T (a - (0, 0, g))`` (so ``(0, 0, -g)`` at rest), body rates
-    ``T_S^-1(euler) euler_dot``. This is the "perfect platform" the MuJoCo twin is compared with:
-    the difference in score is what servo lag, the closed chain and its modes cost.
-
-    Parameters
-    ----------
-    pose : ndarray (N, 6)
-        Pose relative to neutral (m, rad), aircraft convention, sampled at ``dt_s``.
-    dt_s : float
-        Sample time (s).
-    head_offset_aircraft_m : ndarray (3,)
-        Head position in the platform frame, aircraft axes (m).
-    """
-    from stewart_twin.core.frames import GRAVITY_MPS2, body_rate_matrix, euler_to_matrix
-
-    p = np.asarray(pose, dtype=float)
-    r = euler_to_matrix(p[:, 3:])
-    head = p[:, :3] + r @ np.asarray(head_offset_aircraft_m, dtype=float)
-    acc = np.gradient(np.gradient(head, dt_s, axis=0), dt_s, axis=0)
-    f = np.einsum("nji,nj->ni", r, acc - np.array([0.0, 0.0, GRAVITY_MPS2]))
-    euler_dot = np.gradient(p[:, 3:], dt_s, axis=0)
-    omega = np.stack([body_rate_matrix(e) @ ed for e, ed in zip(p[:, 3:], euler_dot, strict=True)])
-    return np.hstack([f, omega])
-
-
 def _ideal_score(pose: F64, ref: F64, dt_s: float, head_offset_aircraft_m: F64) -> float | None:
-    """Score of the perfect platform following ``pose`` (None if the pose has gaps)."""
+    """Score of the perfect platform following ``pose`` (None if the pose has gaps).
+
+    The head motion is sampled like the twin's IMU (:func:`stewart_twin.platform.head.head_motion`:
+    sample ``k`` is the pose commanded by step ``k - 1``).
+    """
     if pose.shape[0] < 3 or not np.all(np.isfinite(pose)):
         return None
-    motion = ideal_head_motion(pose, dt_s, head_offset_aircraft_m)
-    per = perceive(motion[:, :3], motion[:, 3:], dt_s).all6
+    f, omega = head_motion(pose, None, None, dt_s, head_offset_aircraft_m)
+    per = perceive(f, omega, dt_s).all6
     return scoring.score_perception(ref, per, dt_s)[1]
 
 
@@ -738,7 +709,7 @@ def run_closed_loop(
     leg_cmd_fast = (all_cmd[:, None, :] + taus[None, :, None] * all_vel[:, None, :]).reshape(-1, 6)
 
     per = perceive(sim[:, :3], sim[:, 3:], dt).all6
-    head_a = np.asarray(getattr(twin, "head_offset_aircraft_m", DEFAULT_HEAD_OFFSET_AIRCRAFT_M))
+    head_a = np.asarray(getattr(twin, "head_offset_aircraft_m", HEAD_OFFSET_AIRCRAFT_M))
     ideal = {
         "command": _ideal_score(command, ref, dt, head_a),
         "limited": _ideal_score(safe_pose, ref, dt, head_a),

@@ -459,7 +459,7 @@ def test_head_lever_arm_in_the_model() -> None:
     alpha = np.array([0.7, -1.1, 0.4])
     assert np.allclose(lever_arm_matrix(r) @ alpha, np.cross(alpha, r))
     # Against exact rigid-body kinematics of a small pitch oscillation (first order).
-    from stewart_twin.analysis.tuning import head_motion
+    from stewart_twin.platform.head import head_motion
     from stewart_twin.washout.platform_model import linear_platform_cues
 
     t = np.arange(0.0, 4.0, DT)
@@ -510,7 +510,7 @@ def test_jerk_cost_equals_its_sum() -> None:
 
 def _sway_with_yaw(yaw_frame: bool) -> float:
     """Exact-kinematics sway specific force (RMS) for a held yaw-rate cue plus surge pulses."""
-    from stewart_twin.analysis.tuning import head_motion
+    from stewart_twin.platform.head import head_motion
 
     def cue(t: float):
         f = np.array([3.0 * np.sin(1.5 * t) * (t > 1.0), 0.0, 0.0])

@@ -2,7 +2,7 @@
 
 Both washouts are stepped through the same JSBSim cues; the commands are turned into the
 specific force and rate they give at the pilot's head by exact rigid-body kinematics
-(:func:`stewart_twin.analysis.tuning.head_motion`: lever arm, rotation of the translational
+(:func:`stewart_twin.platform.head.head_motion`: lever arm, rotation of the translational
 acceleration into the head frame, Euler rates to body rates) and scored with
 :func:`stewart_twin.perception.scoring.score_perception` (mean over channels of the RMS perceived
 error
@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import pytest
 
-from stewart_twin.analysis.tuning import head_motion
 from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
 from stewart_twin.perception.scoring import score_perception
 from stewart_twin.perception.vestibular import perceive
+from stewart_twin.platform.head import head_motion
 from stewart_twin.washout.classical import ClassicalWashout
 from stewart_twin.washout.mpc import MPCWashout
 from stewart_twin.washout.platform_model import run_washout

@@ -16,11 +16,10 @@ from stewart_twin.analysis.optimal import (
     solve_qp_ipm,
     trajectory_cost,
 )
-from stewart_twin.analysis.tuning import classical_commands
 from stewart_twin.core.limits import TABLE4
 from stewart_twin.cues.base import CueSample
 from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths
-from stewart_twin.washout.classical import ClassicalParams
+from stewart_twin.washout.classical import ClassicalParams, classical_commands
 from stewart_twin.washout.mpc import MPCParams, MPCWashout, perceived_reference
 from tests.test_tuning import synthetic_cues
 

@@ -13,6 +13,7 @@ from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.base import CueSample
 from stewart_twin.perception.vestibular import perceive
 from stewart_twin.platform import kinematics
+from stewart_twin.platform.head import head_motion
 from stewart_twin.washout.base import PoseCommand
 
 DT = 0.01
@@ -193,29 +194,51 @@ def test_same_run_twice_is_bit_identical() -> None:
 
 
 def test_ideal_head_motion_analytic_cases() -> None:
+    """The ideal platform's head motion (pose only), sampled like the loop: sample k is row k-1."""
     n = 1001
     t = np.arange(n) * DT
     off = np.array([0.0, 0.0, -1.0])  # head 1 m above the platform (z down)
-    # constant tilt: gravity only
+    # sample 0 is the parked platform at rest, whatever the first command
     pose = np.zeros((n, 6))
     pose[:, 3:] = [0.05, -0.08, 0.3]
-    m = pipeline.ideal_head_motion(pose, DT, off)
-    np.testing.assert_allclose(m[:, :3], np.tile(gravity_specific_force_body(pose[0, 3:]), (n, 1)))
-    np.testing.assert_allclose(m[:, 3:], 0.0, atol=1e-12)
-    # heave sine (z down): f_z = a_z - g
+    f, om = head_motion(pose, None, None, DT, off)
+    np.testing.assert_allclose(f[0], [0.0, 0.0, -GRAVITY_MPS2], atol=1e-12)
+    # constant tilt (held from sample 1 on; sample 1 is the jump from park): gravity only
+    np.testing.assert_allclose(f[2:], np.tile(gravity_specific_force_body(pose[0, 3:]), (n - 2, 1)))
+    np.testing.assert_allclose(om[2:], 0.0, atol=1e-12)
+    # heave sine (z down): f_z = a_z - g, one sample late
     w = 2 * np.pi * 0.5
+    t_cmd = t - DT  # the time of the command the loop samples
     pose = np.zeros((n, 6))
     pose[:, 2] = 0.1 * np.sin(w * t)
-    m = pipeline.ideal_head_motion(pose, DT, off)
+    f, _ = head_motion(pose, None, None, DT, off)
     inner = slice(2, -2)
     np.testing.assert_allclose(
-        m[inner, 2], -GRAVITY_MPS2 - 0.1 * w**2 * np.sin(w * t[inner]), atol=2e-3
+        f[inner, 2], -GRAVITY_MPS2 - 0.1 * w**2 * np.sin(w * t_cmd[inner]), atol=2e-3
     )
     # slow pitch rate: q = theta_dot, and the head (above the pivot) is swung backwards
     pose = np.zeros((n, 6))
     pose[:, 4] = 0.1 * np.sin(w * t)
-    m = pipeline.ideal_head_motion(pose, DT, off)
-    np.testing.assert_allclose(m[inner, 4], 0.1 * w * np.cos(w * t[inner]), atol=1e-3)
+    _, om = head_motion(pose, None, None, DT, off)
+    np.testing.assert_allclose(om[inner, 1], 0.1 * w * np.cos(w * t_cmd[inner]), atol=1e-3)
+
+
+def test_head_motion_from_pose_equals_head_motion_from_commanded_derivatives() -> None:
+    """The differenced pose and the commanded vel/acc give the same head motion (smooth case)."""
+    n = 801
+    t = np.arange(n) * DT
+    w = np.array([1.1, 0.7, 1.9, 0.9, 1.3, 0.5])
+    amp = np.array([0.1, 0.08, 0.05, 0.08, 0.06, 0.2])
+    pose = amp * np.sin(w * t[:, None])
+    vel = amp * w * np.cos(w * t[:, None])
+    acc = -amp * w**2 * np.sin(w * t[:, None])
+    f_p, om_p = head_motion(pose, None, None, DT)
+    f_c, om_c = head_motion(pose, vel, acc, DT)
+    inner = slice(2, -2)
+    assert np.max(np.abs(f_p[inner] - f_c[inner])) < 1e-3  # O(dt^2) of 0.1 m/s^2 accelerations
+    assert np.max(np.abs(om_p[inner] - om_c[inner])) < 1e-3
+    # the lever arm: pitching about the pivot moves the head (1 m above) in surge
+    assert np.max(np.abs(f_c[:, 0])) > 0.5
 
 
 def test_ideal_platform_score_is_reported_and_close_to_the_twin_for_gentle_motion() -> None:

@@ -15,10 +15,8 @@ from stewart_twin.analysis.tuning import (
     PENALTY,
     TUNED_BOUNDS,
     ScenarioData,
-    classical_commands,
     evaluate,
     gain_deficit,
-    head_motion,
     objective,
     params_from_vector,
     tune,
@@ -27,9 +25,15 @@ from stewart_twin.analysis.tuning import (
 from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.base import CueSample
+from stewart_twin.platform.head import head_motion
 from stewart_twin.platform.kinematics import GEOMETRY
 from stewart_twin.registry import TUNED_PATH, load_tuned_params
-from stewart_twin.washout.classical import ClassicalParams, ClassicalWashout, direct_gains
+from stewart_twin.washout.classical import (
+    ClassicalParams,
+    ClassicalWashout,
+    classical_commands,
+    direct_gains,
+)
 
 DT = 0.01
 G = GRAVITY_MPS2

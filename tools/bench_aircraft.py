@@ -10,18 +10,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a plain checkout too
-
-from stewart_twin.cues.aircraft.flight import fly  # noqa: E402
-from stewart_twin.cues.aircraft.jsbsim_source import FLIGHT_RATE_HZ  # noqa: E402
-from stewart_twin.cues.resample import resample_cues  # noqa: E402
-from stewart_twin.cues.scenario import (  # noqa: E402
+from stewart_twin.cues.aircraft.flight import fly
+from stewart_twin.cues.aircraft.jsbsim_source import FLIGHT_RATE_HZ
+from stewart_twin.cues.resample import resample_cues
+from stewart_twin.cues.scenario import (
     FAA_SCENARIOS,
     SCENARIOS_DIR,
     flight_setup,

@@ -21,9 +21,6 @@ from pathlib import Path
 
 TARGET_S = 300.0
 
-# runnable from a checkout without installing the package
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -23,8 +23,6 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 ALL = ("classical", "classical-tuned", "mpc", "mpc-preview", "optimal")
 
 

@@ -21,11 +21,10 @@ from stewart_twin.analysis.optimal import (
     model_trajectory,
     trajectory_cost,
 )
-from stewart_twin.analysis.tuning import classical_commands
 from stewart_twin.cues.base import CueSample
 from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
 from stewart_twin.registry import TUNED_PATH, load_tuned_params
-from stewart_twin.washout.classical import ClassicalParams
+from stewart_twin.washout.classical import ClassicalParams, classical_commands
 from stewart_twin.washout.mpc import MPCParams, MPCWashout, perceived_reference
 
 DT = 0.01

@@ -587,15 +587,14 @@ def solve_optimal(
 def linear_perceived(pose: F64, vel: F64, acc: F64, dt_s: float) -> F64:
     """Perceived simulator motion deviation in the MPC's linear model, sampled like the loop.
 
-    Sample ``k`` is the state commanded by row ``k - 1`` (sample 0: parked at rest). The
-    otoliths and canals see what :func:`linear_platform_cues` says the MPC's model implies
-    (acceleration, head lever arm, B_bar tilt; angular rates, small angle); returns (N, 6)
-    deviations from the perceived rest.
+    Sampled by :func:`stewart_twin.platform.head.loop_samples` (sample ``k`` is the state
+    commanded by row ``k - 1``). The otoliths and canals see what :func:`linear_platform_cues`
+    says the MPC's model implies (acceleration, head lever arm, B_bar tilt; angular rates, small
+    angle); returns (N, 6) deviations from the perceived rest.
     """
-    p = np.vstack([np.zeros((1, 6)), pose[:-1]])
-    v = np.vstack([np.zeros((1, 6)), vel[:-1]])
-    a = np.vstack([np.zeros((1, 6)), acc[:-1]])
-    f, w = linear_platform_cues(p, v, a)
+    from stewart_twin.platform.head import loop_samples
+
+    f, w = linear_platform_cues(*loop_samples(pose, vel, acc))
     f[:, 2] += GRAVITY_MPS2  # deviation from 1 g
     return DEFAULT_MODEL.ss.discretize(dt_s).simulate(np.hstack([f, w]))
 

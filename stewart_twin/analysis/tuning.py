@@ -14,15 +14,11 @@ Fast path (what the optimiser evaluates)
 The MuJoCo loop costs seconds per scenario, far too slow for thousands of candidates, so each
 candidate is evaluated on the *commanded* motion instead:
 
-1. the classical washout (:func:`classical_commands`, an exact vectorised re-implementation of
-   :class:`~stewart_twin.washout.classical.ClassicalWashout`, tested equal to its ``step`` loop
-   to 1e-8 relative (rounding of the ``lfilter`` form): only the rotational/tilt recursion,
-   which feeds the platform attitude back into ``T_S`` and ``T_L``, runs as a scalar loop;
-   the translational filters run as ``lfilter``);
-2. exact rigid-body kinematics of the commanded pose at the pilot's head (1 m above the
-   platform, :data:`stewart_twin.platform.twin.HEAD_OFFSET_AIRCRAFT_M`): specific force
-   ``R^T (a_head - g)`` and body rates (:func:`head_motion`), sampled like the closed loop
-   (sample ``k`` is the state commanded by step ``k - 1``);
+1. the classical washout's batch path
+   (:meth:`~stewart_twin.washout.classical.ClassicalWashout.commands`: the kernels of its
+   ``step``, vectorised where the attitude does not feed back);
+2. exact rigid-body kinematics of the commanded pose at the pilot's head, sampled like the
+   closed loop (:func:`stewart_twin.platform.head.head_motion`);
 3. the linear vestibular model (:func:`stewart_twin.perception.vestibular.perceive`) and the score;
 4. exact IK (:func:`stewart_twin.platform.kinematics.leg_lengths`) of every commanded pose.
 
@@ -57,19 +53,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.signal
 from numpy.typing import NDArray
 
-from stewart_twin.core.frames import GRAVITY_MPS2, euler_to_matrix
-from stewart_twin.core.limits import TABLE4, WorkspaceLimits
 from stewart_twin.perception.scoring import perceived_rest, score_from_rms
 from stewart_twin.perception.vestibular import perceive
+from stewart_twin.platform.head import head_motion
 from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths
 from stewart_twin.washout.classical import (
     ClassicalFilters,
     ClassicalParams,
+    classical_commands,
     direct_gains,
-    soft_limit,
 )
 
 F64 = NDArray[np.float64]
@@ -109,9 +103,6 @@ def gain_deficit(p: ClassicalParams) -> float:
     return float(np.sum(np.maximum(0.0, floor - direct_gains(p)) / floor))
 
 
-HEAD_OFFSET_AIRCRAFT_M: F64 = np.array([0.0, 0.0, -1.0])
-"""Pilot head in the platform frame, aircraft axes (m); equals the twin's default head site."""
-
 TUNED_BOUNDS: dict[str, tuple[float, float]] = {
     # translational high-pass (eq 5)
     "hp_trans_gain_x": (0.3, 1.0),
@@ -147,204 +138,6 @@ TUNED_BOUNDS: dict[str, tuple[float, float]] = {
     "f_limit_y_mps2": (0.5, 3.0),
 }
 """Tuned parameters and their search bounds; every other field keeps its default."""
-
-_F_1G = np.array([0.0, 0.0, -GRAVITY_MPS2])
-_G_FIXED = np.array([0.0, 0.0, GRAVITY_MPS2])
-
-
-# --------------------------------------------------------------------------------------------
-# Fast re-implementation of the classical washout (exact, vectorised where possible)
-# --------------------------------------------------------------------------------------------
-def _lsim_zero_dc(sysd: Any, u: F64) -> F64:
-    """Outputs of a discrete SISO-input system adapted to ``u[0]`` (zero DC gain), (N, n_out).
-
-    ``x_{k+1} = A x_k + B u_k`` *then* ``y_k = C x_{k+1} + D u_k`` as in ``ClassicalWashout``
-    (it updates the state first, then reads the output with the same input); the filters have
-    zero DC gain, so starting adapted to ``u[0]`` equals filtering ``u - u[0]`` from rest.
-    """
-    a, b, c, d = sysd.a, sysd.b, sysd.c, sysd.d
-    du = u - u[0]
-    out = np.empty((u.size, c.shape[0]))
-    # y_k = C (A x_k + B du_k) + D du_k with x_0 = 0: transfer function C A (zI - A)^-1 B
-    # + (C B + D) seen on du_k, i.e. the system (A, B, C A, C B + D).
-    for i in range(c.shape[0]):
-        num, den = scipy.signal.ss2tf(a, b, c[i : i + 1] @ a, c[i : i + 1] @ b + d[i : i + 1])
-        out[:, i] = scipy.signal.lfilter(num[0], den, du)
-    return out
-
-
-def classical_commands(
-    params: ClassicalParams,
-    f_mps2: F64,
-    omega_rad_s: F64,
-    dt_s: float = 0.01,
-    limits: WorkspaceLimits = TABLE4,
-    filters: ClassicalFilters | None = None,
-) -> tuple[F64, F64, F64]:
-    """Pose commands of :class:`ClassicalWashout` for a whole cue record, fast.
-
-    Equivalent to ``reset(sample 0)`` then ``step(sample k)`` for every ``k`` (row ``k`` is the
-    command returned by step ``k``, for time ``t_k + dt``).
-
-    Parameters
-    ----------
-    params : ClassicalParams
-    f_mps2, omega_rad_s : ndarray (N, 3)
-        Aircraft specific force (m/s^2) and body rates (rad/s).
-    dt_s : float
-        Washout period (s).
-    limits : WorkspaceLimits
-    filters : ClassicalFilters, optional
-        ``ClassicalFilters.build(params, dt_s)``, if already built.
-
-    Returns
-    -------
-    pose, vel, acc : ndarray (N, 6)
-        Command and its first two derivatives (m, rad; aircraft convention).
-    """
-    p = params
-    filt = filters or ClassicalFilters.build(p, dt_s)
-    f = np.asarray(f_mps2, dtype=float)
-    w = np.asarray(omega_rad_s, dtype=float)
-    n = f.shape[0]
-    f_s = _F_1G + np.clip(p.f_scale * (f - _F_1G), -p.f_limit_mps2, p.f_limit_mps2)
-    w_s = np.clip(p.omega_scale * w, -p.omega_limit_rad_s, p.omega_limit_rad_s)
-    g = GRAVITY_MPS2
-    theta_t = np.arcsin(np.clip(f_s[:, 0] / g, -1.0, 1.0))
-    phi_t = -np.arcsin(np.clip(f_s[:, 1] / (g * np.cos(theta_t)), -1.0, 1.0))
-
-    # --- rotational high-pass + tilt + angle limiter: scalar recursion (beta feeds T_S) ----
-    rot = [(s.a.tolist(), s.b[:, 0].tolist(), s.c.tolist(), s.d[:, 0].tolist()) for s in filt.rot_d]
-    tilt = [(s.a.tolist(), s.b[:, 0].tolist()) for s in filt.tilt_d]
-    r_lim = (p.tilt_rate_limit_pitch_rad_s, p.tilt_rate_limit_roll_rad_s)  # tilt j=0 x->pitch
-    dv_lim = (p.tilt_acc_limit_pitch_rad_s2 * dt_s, p.tilt_acc_limit_roll_rad_s2 * dt_s)
-    knee = p.limiter_knee
-    lo_a = limits.pos_min[3:].tolist()
-    hi_a = limits.pos_max[3:].tolist()
-    ws = w_s.tolist()
-    tt = np.column_stack([theta_t, phi_t]).tolist()
-    ang_raw = np.empty((n, 3))
-    rate_raw = np.empty((n, 3))
-    ang_lim = np.empty((n, 3))
-    # reset: adapt the rotational filters to the first Euler rate (beta = 0: T_S = I)
-    xr = []
-    for j in range(3):
-        a_, b_, _, _ = rot[j]
-        u0 = ws[0][j]
-        m = [[1.0 - a_[0][0], -a_[0][1]], [-a_[1][0], 1.0 - a_[1][1]]]
-        det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
-        r0, r1 = b_[0] * u0, b_[1] * u0
-        xr.append([(m[1][1] * r0 - m[0][1] * r1) / det, (-m[1][0] * r0 + m[0][0] * r1) / det])
-    xl = [[0.0, 0.0], [0.0, 0.0]]
-    phi_b = theta_b = 0.0
-    for k in range(n):
-        # Euler rates T_S(beta) w_s (guarded exactly like frames.euler_rate_matrix)
-        sf, cf = math.sin(phi_b), math.cos(phi_b)
-        ct = math.cos(theta_b)
-        ct = math.copysign(max(abs(ct), 1e-2), ct if ct != 0.0 else 1.0)
-        st = math.sin(theta_b)
-        wp, wq, wr = ws[k]
-        er = (
-            wp + (sf * st / ct) * wq + (cf * st / ct) * wr,
-            cf * wq - sf * wr,
-            (sf / ct) * wq + (cf / ct) * wr,
-        )
-        out_a = [0.0, 0.0, 0.0]
-        out_r = [0.0, 0.0, 0.0]
-        for j in range(3):
-            a_, b_, c_, d_ = rot[j]
-            x0, x1 = xr[j]
-            u = er[j]
-            n0 = a_[0][0] * x0 + a_[0][1] * x1 + b_[0] * u
-            n1 = a_[1][0] * x0 + a_[1][1] * x1 + b_[1] * u
-            xr[j] = [n0, n1]
-            out_a[j] = c_[0][0] * n0 + c_[0][1] * n1 + d_[0] * u
-            out_r[j] = c_[1][0] * n0 + c_[1][1] * n1 + d_[1] * u
-        tl_a = [0.0, 0.0]
-        tl_r = [0.0, 0.0]
-        for j in range(2):
-            a_, b_ = tilt[j]
-            o0, o1 = xl[j]
-            u = tt[k][j]
-            new0 = a_[0][0] * o0 + a_[0][1] * o1 + b_[0] * u
-            new1 = a_[1][0] * o0 + a_[1][1] * o1 + b_[1] * u
-            r = r_lim[j]
-            dv = dv_lim[j]
-            v = min(r, max(-r, min(o1 + dv, max(o1 - dv, new1))))
-            if v != new1:
-                new0 = o0 + 0.5 * (o1 + v) * dt_s
-                new1 = v
-            sm = r * dt_s
-            new0 = o0 + min(sm, max(-sm, new0 - o0))
-            xl[j] = [new0, new1]
-            tl_a[j], tl_r[j] = new0, new1
-        a_roll = out_a[0] + tl_a[1]
-        a_pitch = out_a[1] + tl_a[0]
-        a_yaw = out_a[2]
-        ang_raw[k] = (a_roll, a_pitch, a_yaw)
-        rate_raw[k] = (out_r[0] + tl_r[1], out_r[1] + tl_r[0], out_r[2])
-        # limited angles -> beta of the next step (identity inside the knee)
-        lim = []
-        for j, x in enumerate((a_roll, a_pitch, a_yaw)):
-            bound = hi_a[j] if x >= 0.0 else -lo_a[j]
-            c = knee * bound
-            mag = abs(x)
-            if mag > c:
-                wk = bound - c
-                y = math.copysign(c + wk * math.tanh((mag - c) / wk), x if x != 0 else 1.0)
-                x = min(hi_a[j], max(lo_a[j], y))
-            lim.append(x)
-        ang_lim[k] = lim
-        phi_b, theta_b = lim[0], lim[1]  # yaw does not enter T_S
-
-    # --- platform attitude seen by step k: the limited angles of step k-1 (0 at reset) ------
-    beta_prev = np.vstack([np.zeros((1, 3)), ang_lim[:-1]])
-    a_i = np.einsum("kij,kj->ki", euler_to_matrix(beta_prev), f_s) + _G_FIXED
-    trans = np.empty((n, 3, 3))
-    for j in range(3):
-        trans[:, j, :] = _lsim_zero_dc(filt.trans_d[j], a_i[:, j])
-    rate_prev = np.vstack([np.zeros((1, 3)), rate_raw[:-1]])
-    ang_acc = (rate_raw - rate_prev) / dt_s
-    x = np.hstack([trans[:, :, 0], ang_raw])
-    v = np.hstack([trans[:, :, 1], rate_raw])
-    a = np.hstack([trans[:, :, 2], ang_acc])
-    return soft_limit(x, v, a, limits.pos_min, limits.pos_max, knee)
-
-
-# --------------------------------------------------------------------------------------------
-# Commanded motion at the head, perception, score
-# --------------------------------------------------------------------------------------------
-def head_motion(
-    pose: F64, vel: F64, acc: F64, dt_s: float, head_m: F64 = HEAD_OFFSET_AIRCRAFT_M
-) -> tuple[F64, F64]:
-    """Specific force and body rate at the head for a commanded pose trajectory.
-
-    Exact rigid-body kinematics of the command, sampled like the closed loop: sample ``k`` is
-    the state commanded by row ``k - 1`` (row ``k`` is the pose for ``t_k + dt``); sample 0 is
-    the parked platform at rest. The head's lever-arm acceleration is the second difference of
-    ``R(euler) head_m`` (m/s^2).
-
-    Returns
-    -------
-    f_mps2, omega_rad_s : ndarray (N, 3)
-        Head specific force and body rates, aircraft axes.
-    """
-    n = pose.shape[0]
-    p = np.vstack([np.zeros((1, 6)), pose[:-1]])
-    v = np.vstack([np.zeros((1, 6)), vel[:-1]])
-    a = np.vstack([np.zeros((1, 6)), acc[:-1]])
-    r = euler_to_matrix(p[:, 3:])
-    lever = r @ head_m  # (N, 3), fixed frame
-    lever_acc = np.zeros((n, 3))
-    if n > 2:  # central second difference; the two end samples get none
-        lever_acc[1:-1] = (lever[2:] - 2.0 * lever[1:-1] + lever[:-2]) / (dt_s * dt_s)
-    a_head = a[:, :3] + lever_acc
-    f = np.einsum("kji,kj->ki", r, a_head - _G_FIXED)
-    phi, theta = p[:, 3], p[:, 4]
-    dphi, dth, dpsi = v[:, 3], v[:, 4], v[:, 5]
-    sf, cf, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
-    om = np.column_stack([dphi - st * dpsi, cf * dth + sf * ct * dpsi, -sf * dth + cf * ct * dpsi])
-    return f, om
 
 
 @dataclass(frozen=True)
@@ -530,14 +323,33 @@ def pattern_search(
     min_step: float = 0.01,
     max_sweeps: int = 12,
     progress: Callable[[str], None] | None = None,
+    min_improvement: float = 0.0,
 ) -> tuple[F64, float, int]:
     """Deterministic compass search with combined moves, in bound-normalised coordinates.
 
     Each sweep polls ``x +- step * (hi - lo)`` along every coordinate (clipped into the bounds)
     as one parallel batch, then also evaluates the *combined* move (every coordinate moved in
-    its improving direction, which pays off because the channels are nearly separable). The
-    best improving point is accepted; without improvement the step halves. Stops after
-    ``max_sweeps`` sweeps or when the step falls below ``min_step``.
+    its improving direction, which pays off when the coordinates are nearly separable). The
+    best point that improves on the incumbent by more than ``min_improvement`` is accepted;
+    otherwise the step halves. Stops after ``max_sweeps`` sweeps or when the step falls below
+    ``min_step``.
+
+    Parameters
+    ----------
+    evaluate_batch : callable
+        Objective of a list of points (one float each, lower is better; ``inf`` = infeasible),
+        so a caller can evaluate a sweep's polls in parallel.
+    x0 : ndarray (n,)
+        Start point (clipped into the bounds).
+    lo, hi : ndarray (n,)
+        Bounds; also the scale of the steps.
+    step0, min_step : float
+        First and smallest step, as fractions of ``hi - lo``.
+    max_sweeps : int
+    progress : callable, optional
+        Called with one line per sweep.
+    min_improvement : float
+        Objective decrease a move must exceed to be accepted (>= 0).
 
     Returns
     -------
@@ -570,7 +382,7 @@ def pattern_search(
             n_eval += 1
             cand, cval = polls + [comb], vals + [fc]
         j = int(np.argmin(cval))
-        if cval[j] < f:
+        if cval[j] < f - min_improvement:
             x, f = cand[j].copy(), float(cval[j])
         else:
             step *= 0.5

@@ -19,6 +19,8 @@ Conventions used throughout the project
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -90,6 +92,15 @@ def matrix_to_euler(r: ArrayLike) -> NDArray[np.float64]:
     return np.stack([phi, theta, psi], axis=-1)
 
 
+def _euler_rate_terms(phi: float, theta: float) -> tuple[float, float, float, float, float, float]:
+    """Non-trivial entries of T_S: ``sf st / ct, cf st / ct, cf, sf, sf / ct, cf / ct``."""
+    ct = math.cos(theta)
+    ct = math.copysign(max(abs(ct), COS_THETA_MIN), ct if ct != 0.0 else 1.0)
+    st = math.sin(theta)
+    cf, sf = math.cos(phi), math.sin(phi)
+    return sf * st / ct, cf * st / ct, cf, sf, sf / ct, cf / ct
+
+
 def euler_rate_matrix(euler_rad: ArrayLike) -> NDArray[np.float64]:
     """T_S of eq (4): body rates (p, q, r) -> Euler rates, guarded at the singularity.
 
@@ -107,26 +118,49 @@ def euler_rate_matrix(euler_rad: ArrayLike) -> NDArray[np.float64]:
     -------
     ndarray, shape (3, 3)
     """
-    phi, theta = float(euler_rad[0]), float(euler_rad[1])
-    ct = np.cos(theta)
-    ct = np.copysign(max(abs(ct), COS_THETA_MIN), ct if ct != 0.0 else 1.0)
-    st = np.sin(theta)
-    cf, sf = np.cos(phi), np.sin(phi)
-    return np.array(
-        [
-            [1.0, sf * st / ct, cf * st / ct],
-            [0.0, cf, -sf],
-            [0.0, sf / ct, cf / ct],
-        ]
-    )
+    a, b, cf, sf, c, d = _euler_rate_terms(float(euler_rad[0]), float(euler_rad[1]))
+    return np.array([[1.0, a, b], [0.0, cf, -sf], [0.0, c, d]])
+
+
+def euler_rates(euler_rad: ArrayLike, omega_rad_s: ArrayLike) -> tuple[float, float, float]:
+    """``T_S(euler) @ omega`` for one attitude, in Python floats (no array overhead).
+
+    The same guarded T_S as :func:`euler_rate_matrix`, for per-sample recursions.
+
+    Parameters
+    ----------
+    euler_rad : sequence of 3 floats
+        ``(phi, theta, psi)`` (rad); ``psi`` does not enter.
+    omega_rad_s : sequence of 3 floats
+        Body rates ``(p, q, r)`` (rad/s).
+
+    Returns
+    -------
+    tuple of 3 floats
+        Euler rates ``(phi_dot, theta_dot, psi_dot)`` (rad/s).
+    """
+    a, b, cf, sf, c, d = _euler_rate_terms(float(euler_rad[0]), float(euler_rad[1]))
+    p, q, r = (float(v) for v in omega_rad_s)
+    return p + a * q + b * r, cf * q - sf * r, c * q + d * r
 
 
 def body_rate_matrix(euler_rad: ArrayLike) -> NDArray[np.float64]:
-    """Inverse of T_S (eq 2): Euler rates -> body rates (p, q, r). Never singular."""
-    phi, theta = float(euler_rad[0]), float(euler_rad[1])
+    """Inverse of T_S (eq 2): Euler rates -> body rates (p, q, r). Never singular.
+
+    ``euler_rad`` of shape (..., 3) gives matrices of shape (..., 3, 3).
+    """
+    e = np.asarray(euler_rad, dtype=float)
+    phi, theta = e[..., 0], e[..., 1]
     ct, st = np.cos(theta), np.sin(theta)
     cf, sf = np.cos(phi), np.sin(phi)
-    return np.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
+    m = np.zeros(e.shape[:-1] + (3, 3))
+    m[..., 0, 0] = 1.0
+    m[..., 0, 2] = -st
+    m[..., 1, 1] = cf
+    m[..., 1, 2] = sf * ct
+    m[..., 2, 1] = -sf
+    m[..., 2, 2] = cf * ct
+    return m
 
 
 def gravity_specific_force_body(euler_rad: ArrayLike) -> NDArray[np.float64]:

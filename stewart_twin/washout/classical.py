@@ -70,9 +70,10 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-from numpy.typing import NDArray
+import scipy.signal
+from numpy.typing import ArrayLike, NDArray
 
-from stewart_twin.core.frames import GRAVITY_MPS2, euler_rate_matrix, euler_to_matrix
+from stewart_twin.core.frames import GRAVITY_MPS2, euler_rates, euler_to_matrix
 from stewart_twin.core.limits import TABLE4, WorkspaceLimits
 from stewart_twin.cues.base import CueSample
 from stewart_twin.perception.vestibular import TABLE1, DiscreteStateSpace, StateSpace
@@ -392,13 +393,57 @@ class ClassicalFilters:
         )
 
 
-def _stack(systems: tuple[DiscreteStateSpace, ...]) -> tuple[F64, F64, F64, F64]:
-    return (
-        scipy.linalg.block_diag(*(s.a for s in systems)),
-        scipy.linalg.block_diag(*(s.b for s in systems)),
-        scipy.linalg.block_diag(*(s.c for s in systems)),
-        scipy.linalg.block_diag(*(s.d for s in systems)),
-    )
+# -- kernels shared by the step path and the batch path ------------------------------------
+
+
+def scale_inputs(p: ClassicalParams, f_mps2: ArrayLike, omega_rad_s: ArrayLike) -> tuple[F64, F64]:
+    """Step 1: scaled, clipped specific force (about 1 g) and body rates, shapes (..., 3)."""
+    f = np.asarray(f_mps2, dtype=float)
+    w = np.asarray(omega_rad_s, dtype=float)
+    f_s = _F_1G + np.clip(p.f_scale * (f - _F_1G), -p.f_limit_mps2, p.f_limit_mps2)
+    w_s = np.clip(p.omega_scale * w, -p.omega_limit_rad_s, p.omega_limit_rad_s)
+    return f_s, w_s
+
+
+def inertial_acceleration(beta_rad: ArrayLike, f_s_mps2: ArrayLike) -> F64:
+    """Eq 1 with gravity removed: ``a_I = T_L(beta) f_s + (0, 0, g)`` (m/s^2), shapes (..., 3)."""
+    r = euler_to_matrix(beta_rad)
+    return np.einsum("...ij,...j->...i", r, np.asarray(f_s_mps2, dtype=float)) + _G_FIXED
+
+
+def tilt_targets(f_s_mps2: ArrayLike) -> F64:
+    """Tilt the sustained force asks for, eq 7's order ``(theta_t, phi_t)`` (rad), (..., 2).
+
+    ``theta_t = asin(f_sx / g)``, ``phi_t = -asin(f_sy / (g cos theta_t))`` (module docstring).
+    """
+    f = np.asarray(f_s_mps2, dtype=float)
+    g = GRAVITY_MPS2
+    theta_t = np.arcsin(np.clip(f[..., 0] / g, -1.0, 1.0))
+    phi_t = -np.arcsin(np.clip(f[..., 1] / (g * np.cos(theta_t)), -1.0, 1.0))
+    return np.stack([theta_t, phi_t], axis=-1)
+
+
+def limit_tilt(
+    angle_old: float,
+    rate_old: float,
+    angle_new: float,
+    rate_new: float,
+    rate_limit: float,
+    acc_limit: float,
+    dt_s: float,
+) -> tuple[float, float]:
+    """Step 5's limiter on one exact step of the eq 7 tilt filter: ``(angle_rad, rate_rad_s)``.
+
+    The rate is clipped to ``rate_limit`` and its change to ``acc_limit * dt_s``; when a clip
+    binds, the angle advances by the trapezoid of the limited rates. The angle increment is
+    clipped to ``rate_limit * dt_s``, so the threshold rate is never exceeded.
+    """
+    dv = acc_limit * dt_s
+    v = min(rate_limit, max(-rate_limit, min(rate_old + dv, max(rate_old - dv, rate_new))))
+    if v != rate_new:
+        angle_new = angle_old + 0.5 * (rate_old + v) * dt_s
+    step_max = rate_limit * dt_s
+    return angle_old + min(step_max, max(-step_max, angle_new - angle_old)), v
 
 
 def soft_limit(x: F64, v: F64, a: F64, lo: F64, hi: F64, knee: float) -> tuple[F64, F64, F64]:
@@ -422,8 +467,102 @@ def soft_limit(x: F64, v: F64, a: F64, lo: F64, hi: F64, knee: float) -> tuple[F
     return y, d1 * v, d1 * a + d2 * v * v
 
 
+def _stack(systems: tuple[DiscreteStateSpace, ...]) -> DiscreteStateSpace:
+    """Block-diagonal union of SISO-input systems (inputs and outputs concatenated)."""
+    return DiscreteStateSpace(
+        scipy.linalg.block_diag(*(s.a for s in systems)),
+        scipy.linalg.block_diag(*(s.b for s in systems)),
+        scipy.linalg.block_diag(*(s.c for s in systems)),
+        scipy.linalg.block_diag(*(s.d for s in systems)),
+        systems[0].dt_s,
+    )
+
+
+def _filter_record(sysd: DiscreteStateSpace, u: F64) -> F64:
+    """Outputs (N, n_out) of a zero-DC-gain SISO-input filter over a whole record ``u`` (N,).
+
+    Same as the step path: state adapted to ``u[0]`` (:meth:`DiscreteStateSpace.steady_state`),
+    then ``x_{k+1} = A x_k + B u_k`` and ``y_k = C x_{k+1} + D u_k``. With zero DC gain the
+    adapted start equals filtering ``u - u[0]`` from rest, which is the system
+    ``(A, B, C A, C B + D)`` as a transfer function, run by ``lfilter``.
+    """
+    a, b, c, d = sysd.a, sysd.b, sysd.c, sysd.d
+    du = u - u[0]
+    out = np.empty((u.size, c.shape[0]))
+    for i in range(c.shape[0]):
+        num, den = scipy.signal.ss2tf(a, b, c[i : i + 1] @ a, c[i : i + 1] @ b + d[i : i + 1])
+        out[:, i] = scipy.signal.lfilter(num[0], den, du)
+    return out
+
+
+class _RotationalChannels:
+    """Steps 2 (``T_S``), 4 and 5 of the module docstring for one period, in Python floats.
+
+    The platform attitude feeds back through ``T_S``, so this part is a recursion in the batch
+    path as well; floats, because per-sample numpy calls on 2-vectors cost more than the
+    arithmetic. The state is a list ``[x_roll, x_pitch, x_yaw, x_tilt_x, x_tilt_y]`` of 2-lists.
+    """
+
+    def __init__(self, filters: ClassicalFilters, p: ClassicalParams, dt_s: float) -> None:
+        self._rot_d = filters.rot_d
+        self._rot = [
+            (s.a.tolist(), s.b[:, 0].tolist(), s.c.tolist(), s.d[:, 0].tolist())
+            for s in filters.rot_d
+        ]
+        self._tilt = [(s.a.tolist(), s.b[:, 0].tolist()) for s in filters.tilt_d]
+        # eq 7's x drives the pitch tilt, its y the roll tilt
+        self._rate = (p.tilt_rate_limit_pitch_rad_s, p.tilt_rate_limit_roll_rad_s)
+        self._acc = (p.tilt_acc_limit_pitch_rad_s2, p.tilt_acc_limit_roll_rad_s2)
+        self._dt = dt_s
+
+    def initial_state(self, w_s: ArrayLike) -> list[list[float]]:
+        """Reset: rotational filters adapted to ``w_s`` at the neutral attitude, tilt at rest."""
+        er = euler_rates(np.zeros(3), w_s)
+        rot = [self._rot_d[j].steady_state([er[j]]).tolist() for j in range(3)]
+        return rot + [[0.0, 0.0], [0.0, 0.0]]
+
+    def step(
+        self, state: list[list[float]], beta: ArrayLike, w_s: ArrayLike, tilt_t: ArrayLike
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Advance ``state`` one period; return the raw attitude (rad) and rate (rad/s).
+
+        ``beta`` is the platform's (limited) attitude, ``w_s`` the scaled body rates and
+        ``tilt_t`` the :func:`tilt_targets` of this sample.
+        """
+        er = euler_rates(beta, w_s)
+        ang = [0.0, 0.0, 0.0]
+        rate = [0.0, 0.0, 0.0]
+        for j in range(3):
+            a, b, c, d = self._rot[j]
+            x0, x1 = state[j]
+            u = er[j]
+            n0 = a[0][0] * x0 + a[0][1] * x1 + b[0] * u
+            n1 = a[1][0] * x0 + a[1][1] * x1 + b[1] * u
+            state[j] = [n0, n1]
+            ang[j] = c[0][0] * n0 + c[0][1] * n1 + d[0] * u
+            rate[j] = c[1][0] * n0 + c[1][1] * n1 + d[1] * u
+        tilt = []
+        for j in range(2):
+            a, b = self._tilt[j]
+            o0, o1 = state[3 + j]
+            u = float(tilt_t[j])
+            new0 = a[0][0] * o0 + a[0][1] * o1 + b[0] * u
+            new1 = a[1][0] * o0 + a[1][1] * o1 + b[1] * u
+            new = limit_tilt(o0, o1, new0, new1, self._rate[j], self._acc[j], self._dt)
+            state[3 + j] = list(new)
+            tilt.append(new)
+        (pitch_t, pitch_tr), (roll_t, roll_tr) = tilt
+        return (
+            (ang[0] + roll_t, ang[1] + pitch_t, ang[2]),
+            (rate[0] + roll_tr, rate[1] + pitch_tr, rate[2]),
+        )
+
+
 class ClassicalWashout:
     """Classical washout of the seed paper's Figure 3 (see the module docstring).
+
+    :meth:`step` runs one period; :meth:`commands` runs a whole record at once (the same
+    kernels, vectorised where the attitude does not feed back).
 
     Parameters
     ----------
@@ -433,6 +572,8 @@ class ClassicalWashout:
         Step period (s); 100 Hz by default.
     limits : WorkspaceLimits
         Displacement box of the final limiter (Table 4 by default).
+    filters : ClassicalFilters, optional
+        ``ClassicalFilters.build(params, dt_s)``, if already built (a tuner reuses it).
     """
 
     def __init__(
@@ -440,56 +581,39 @@ class ClassicalWashout:
         params: ClassicalParams | None = None,
         dt_s: float = 0.01,
         limits: WorkspaceLimits = TABLE4,
+        filters: ClassicalFilters | None = None,
     ) -> None:
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"ClassicalWashout.dt_s must be finite and > 0, got {dt_s!r}")
         self.params = params or ClassicalParams()
         self.dt_s = float(dt_s)
         self.limits = limits
-        self.filters = ClassicalFilters.build(self.params, self.dt_s)
-        self._at, self._bt, self._ct, self._dt = _stack(self.filters.trans_d)
-        self._ar, self._br, self._cr, self._dr = _stack(self.filters.rot_d)
-        p = self.params
-        self._f_scale = p.f_scale
-        self._f_lim = p.f_limit_mps2
-        self._w_scale = p.omega_scale
-        self._w_lim = p.omega_limit_rad_s
-        self._tilt_rate = p.tilt_rate_limit_rad_s  # (roll, pitch)
-        self._tilt_acc = p.tilt_acc_limit_rad_s2  # (roll, pitch)
-        self._knee_lo = p.limiter_knee * limits.pos_min
-        self._knee_hi = p.limiter_knee * limits.pos_max
+        if filters is not None and filters.trans_d[0].dt_s != self.dt_s:
+            raise ValueError(f"ClassicalWashout: filters built for dt_s {filters.trans_d[0].dt_s}")
+        self.filters = filters or ClassicalFilters.build(self.params, self.dt_s)
+        self._trans = _stack(self.filters.trans_d)
+        self._rot = _RotationalChannels(self.filters, self.params, self.dt_s)
+        knee = self.params.limiter_knee
+        self._knee_lo = knee * limits.pos_min
+        self._knee_hi = knee * limits.pos_max
         self.reset(CueSample(0.0, _F_1G.copy(), np.zeros(3)))
 
     # -- internals --------------------------------------------------------------------------
-    def _inputs(self, sample: CueSample, beta: F64) -> tuple[F64, F64, F64]:
-        """Scaled/limited, transformed inputs: ``a_I`` (3,), Euler rates (3,), tilt targets."""
+    def _scaled(self, sample: CueSample) -> tuple[F64, F64]:
         f = np.asarray(sample.f_mps2, dtype=float)
         w = np.asarray(sample.omega_rad_s, dtype=float)
         if f.shape != (3,) or w.shape != (3,):
             raise ValueError("CueSample.f_mps2 and omega_rad_s must have shape (3,)")
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(w))):
             raise ValueError(f"ClassicalWashout: non-finite cue sample at t = {sample.t_s}")
-        f_s = _F_1G + np.clip(self._f_scale * (f - _F_1G), -self._f_lim, self._f_lim)
-        w_s = np.clip(self._w_scale * w, -self._w_lim, self._w_lim)
-        a_i = euler_to_matrix(beta) @ f_s + _G_FIXED
-        euler_rate = euler_rate_matrix(beta) @ w_s
-        g = GRAVITY_MPS2
-        theta_t = math.asin(min(1.0, max(-1.0, f_s[0] / g)))
-        phi_t = -math.asin(min(1.0, max(-1.0, f_s[1] / (g * math.cos(theta_t)))))
-        return a_i, euler_rate, np.array([theta_t, phi_t])  # tilt order: eq 7's (x, y)
+        return scale_inputs(self.params, f, w)
 
-    def _output(
-        self, pos: F64, vel: F64, acc: F64, ang: F64, rate: F64, ang_acc: F64
-    ) -> PoseCommand:
-        x = np.concatenate([pos, ang])
-        v = np.concatenate([vel, rate])
-        a = np.concatenate([acc, ang_acc])
+    def _limited(self, x: F64, v: F64, a: F64) -> tuple[F64, F64, F64]:
+        """Step 6 (the final limiter) on one pose or on rows of poses."""
         if np.all(x >= self._knee_lo) and np.all(x <= self._knee_hi):
-            return PoseCommand(x, v, a)  # fast path: the limiter is the identity here
-        x, v, a = soft_limit(
-            x, v, a, self.limits.pos_min, self.limits.pos_max, self.params.limiter_knee
-        )
-        return PoseCommand(x, v, a)
+            return x, v, a  # the limiter is the identity here
+        lim = self.limits
+        return soft_limit(x, v, a, lim.pos_min, lim.pos_max, self.params.limiter_knee)
 
     # -- Washout protocol -------------------------------------------------------------------
     def reset(self, first: CueSample) -> None:
@@ -503,42 +627,93 @@ class ClassicalWashout:
         imperceptibly. So the first command is always neutral, matching a platform parked at
         neutral when the run starts.
         """
-        beta = np.zeros(3)
-        a_i, euler_rate, _ = self._inputs(first, beta)
-        n_t, n_r = self._at.shape[0], self._ar.shape[0]
-        self._xt = np.linalg.solve(np.eye(n_t) - self._at, self._bt @ a_i)
-        self._xr = np.linalg.solve(np.eye(n_r) - self._ar, self._br @ euler_rate)
-        self._xl = [np.zeros(2), np.zeros(2)]
+        f_s, w_s = self._scaled(first)
+        self._xt = self._trans.steady_state(inertial_acceleration(np.zeros(3), f_s))
+        self._rot_state = self._rot.initial_state(w_s)
         self._rate_prev = np.zeros(3)
         self._last = PoseCommand.neutral()
 
     def step(self, sample: CueSample) -> PoseCommand:
         """Advance one period with ``sample``; return the command for ``t + dt_s``."""
+        f_s, w_s = self._scaled(sample)
         beta = self._last.pose[3:]
-        a_i, euler_rate, tilt_t = self._inputs(sample, beta)
-        self._xt = self._at @ self._xt + self._bt @ a_i
-        yt = self._ct @ self._xt + self._dt @ a_i
-        self._xr = self._ar @ self._xr + self._br @ euler_rate
-        yr = self._cr @ self._xr + self._dr @ euler_rate
-        tilt_ang = np.empty(2)
-        tilt_rate = np.empty(2)
-        for j, lim_idx in ((0, 1), (1, 0)):  # eq 7 x -> pitch (limit idx 1), y -> roll (0)
-            sysd = self.filters.tilt_d[j]
-            old = self._xl[j]
-            new = sysd.a @ old + sysd.b[:, 0] * tilt_t[j]
-            r = self._tilt_rate[lim_idx]
-            dv = self._tilt_acc[lim_idx] * self.dt_s
-            v = min(r, max(-r, min(old[1] + dv, max(old[1] - dv, new[1]))))
-            if v != new[1]:  # a limit binds: move the angle consistently with the limited rate
-                new[0] = old[0] + 0.5 * (old[1] + v) * self.dt_s
-                new[1] = v
-            step_max = r * self.dt_s
-            new[0] = old[0] + min(step_max, max(-step_max, new[0] - old[0]))
-            self._xl[j] = new
-            tilt_ang[j], tilt_rate[j] = new
-        ang = yr[0::2] + np.array([tilt_ang[1], tilt_ang[0], 0.0])
-        rate = yr[1::2] + np.array([tilt_rate[1], tilt_rate[0], 0.0])
-        ang_acc = (rate - self._rate_prev) / self.dt_s
-        self._rate_prev = rate
-        self._last = self._output(yt[0::3], yt[1::3], yt[2::3], ang, rate, ang_acc)
+        a_i = inertial_acceleration(beta, f_s)
+        tr = self._trans
+        self._xt = tr.a @ self._xt + tr.b @ a_i
+        yt = tr.c @ self._xt + tr.d @ a_i
+        ang, rate = self._rot.step(self._rot_state, beta, w_s, tilt_targets(f_s))
+        rate_v = np.array(rate)
+        ang_acc = (rate_v - self._rate_prev) / self.dt_s
+        self._rate_prev = rate_v
+        x = np.concatenate([yt[0::3], ang])
+        v = np.concatenate([yt[1::3], rate_v])
+        a = np.concatenate([yt[2::3], ang_acc])
+        self._last = PoseCommand(*self._limited(x, v, a))
         return self._last
+
+    def commands(self, f_mps2: ArrayLike, omega_rad_s: ArrayLike) -> tuple[F64, F64, F64]:
+        """Commands for a whole cue record: ``reset(sample 0)``, then ``step`` every sample.
+
+        The batch path of :meth:`step`: inputs, tilt targets, the translational filters
+        (``lfilter``) and the final limiter run on whole arrays; only the rotational and tilt
+        channels, whose attitude feeds back into ``T_S`` and ``T_L``, step sample by sample.
+        Equal to the step loop up to the rounding of the ``lfilter`` form. The washout's own
+        state is not touched.
+
+        Parameters
+        ----------
+        f_mps2, omega_rad_s : array_like (N, 3)
+            Aircraft specific force (m/s^2) and body rates (rad/s), finite.
+
+        Returns
+        -------
+        pose, vel, acc : ndarray (N, 6)
+            Row ``k`` is the command of step ``k`` (for ``t_k + dt_s``) and its derivatives
+            (m, rad; aircraft convention).
+        """
+        f_s, w_s = scale_inputs(self.params, f_mps2, omega_rad_s)
+        if f_s.ndim != 2 or f_s.shape[1:] != (3,) or w_s.shape != f_s.shape or f_s.shape[0] < 1:
+            raise ValueError("ClassicalWashout.commands: f_mps2 and omega_rad_s must be (N, 3)")
+        if not (np.all(np.isfinite(f_s)) and np.all(np.isfinite(w_s))):
+            raise ValueError("ClassicalWashout.commands: non-finite cue samples")
+        n = f_s.shape[0]
+        ws, tt = w_s.tolist(), tilt_targets(f_s).tolist()
+        ang = np.empty((n, 3))
+        rate = np.empty((n, 3))
+        beta = np.zeros((n + 1, 3))  # beta[k]: the limited attitude step k sees (0 at reset)
+        lo, hi = self._knee_lo[3:].tolist(), self._knee_hi[3:].tolist()
+        lim = self.limits
+        state = self._rot.initial_state(ws[0])
+        b = (0.0, 0.0, 0.0)
+        for k in range(n):
+            a_k, r_k = self._rot.step(state, b, ws[k], tt[k])
+            ang[k], rate[k] = a_k, r_k
+            if all(lo[j] <= a_k[j] <= hi[j] for j in range(3)):
+                b = a_k
+            else:
+                z = np.zeros(3)
+                b = soft_limit(
+                    np.array(a_k), z, z, lim.pos_min[3:], lim.pos_max[3:], self.params.limiter_knee
+                )[0].tolist()
+            beta[k + 1] = b
+        a_i = inertial_acceleration(beta[:-1], f_s)
+        trans = np.stack(
+            [_filter_record(s, a_i[:, j]) for j, s in enumerate(self.filters.trans_d)], axis=1
+        )
+        ang_acc = np.diff(rate, axis=0, prepend=np.zeros((1, 3))) / self.dt_s
+        x = np.hstack([trans[:, :, 0], ang])
+        v = np.hstack([trans[:, :, 1], rate])
+        a = np.hstack([trans[:, :, 2], ang_acc])
+        return self._limited(x, v, a)
+
+
+def classical_commands(
+    params: ClassicalParams,
+    f_mps2: ArrayLike,
+    omega_rad_s: ArrayLike,
+    dt_s: float = 0.01,
+    limits: WorkspaceLimits = TABLE4,
+    filters: ClassicalFilters | None = None,
+) -> tuple[F64, F64, F64]:
+    """:meth:`ClassicalWashout.commands` of a fresh washout: pose, vel, acc (N, 6) each."""
+    return ClassicalWashout(params, dt_s, limits, filters).commands(f_mps2, omega_rad_s)
