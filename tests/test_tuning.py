@@ -19,6 +19,7 @@ from stewart_twin.analysis.tuning import (
     gain_deficit,
     objective,
     params_from_vector,
+    pattern_search,
     tune,
     vector_from_params,
 )
@@ -65,7 +66,8 @@ def step_loop(p: ClassicalParams, cues: AircraftCues) -> np.ndarray:
 
 
 @pytest.mark.parametrize("seed", [None, 1, 2])
-def test_fast_replica_equals_step_loop(seed: int | None) -> None:
+def test_batch_path_equals_step_loop(seed: int | None) -> None:
+    """``ClassicalWashout.commands`` (the tuner's fast path) equals the ``step`` loop."""
     cues = synthetic_cues(scale=1.5)  # big enough to engage the tilt-rate and final limiters
     if seed is None:
         p = ClassicalParams()
@@ -218,3 +220,22 @@ def test_classical_tuned_is_registered_with_the_pipeline() -> None:
     if TUNED_PATH.exists():
         w = registry.make_washout("classical-tuned", synthetic_cues(duration_s=1.0), DT)
         assert isinstance(w, ClassicalWashout) and w.params == load_tuned_params()
+
+
+def test_pattern_search_finds_a_separable_minimum_and_respects_min_improvement() -> None:
+    """Compass search on a quadratic with its minimum inside the box; gains below the
+    threshold are not taken (the start is then returned)."""
+    target = np.array([0.3, -0.45, 0.8])
+    lo, hi = -np.ones(3), np.ones(3)
+    calls: list[int] = []
+
+    def batch(xs: list[np.ndarray]) -> list[float]:
+        calls.append(len(xs))
+        return [float(np.sum((x - target) ** 2)) for x in xs]
+
+    x, f, n = pattern_search(batch, np.zeros(3), lo, hi, min_step=1e-4, max_sweeps=60)
+    assert np.max(np.abs(x - target)) < 1e-3 and f < 1e-6
+    assert n == sum(calls)
+    x0 = np.zeros(3)
+    x, f, n = pattern_search(batch, x0, lo, hi, max_sweeps=5, min_improvement=10.0)
+    assert np.array_equal(x, x0) and f == float(np.sum(target**2))

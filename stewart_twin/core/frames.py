@@ -140,7 +140,7 @@ def euler_rates(euler_rad: ArrayLike, omega_rad_s: ArrayLike) -> tuple[float, fl
         Euler rates ``(phi_dot, theta_dot, psi_dot)`` (rad/s).
     """
     a, b, cf, sf, c, d = _euler_rate_terms(float(euler_rad[0]), float(euler_rad[1]))
-    p, q, r = (float(v) for v in omega_rad_s)
+    p, q, r = omega_rad_s
     return p + a * q + b * r, cf * q - sf * r, c * q + d * r
 
 

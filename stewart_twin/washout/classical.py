@@ -43,6 +43,13 @@ of the
 project. :attr:`ClassicalWashout.filters` exposes the continuous and discrete systems so their
 frequency responses can be tested against eqs 5-7.
 
+Batch path: :meth:`ClassicalWashout.commands` computes a whole record's commands with the same
+kernels as :meth:`~ClassicalWashout.step` (:func:`scale_inputs`, :func:`inertial_acceleration`,
+:func:`tilt_targets`, the rotational/tilt recursion with :func:`limit_tilt`,
+:func:`soft_limit`): only the rotational and tilt channels, whose attitude feeds back into
+``T_S`` and ``T_L``, run sample by sample; the translational filters run over the whole record
+(``lfilter``), equal to the step loop up to rounding.
+
 Timing: ``step(sample)`` holds the sample over ``[t, t + dt)`` and returns the pose the platform
 should have at ``t + dt`` (causal, no extra sample of delay). Translational accelerations are
 exact filter outputs; angular accelerations are the backward difference of the angular rate
