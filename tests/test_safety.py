@@ -14,6 +14,7 @@ from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.core.limits import TABLE4
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.base import CueSample
+from stewart_twin.cues.validation import validate_cues
 from stewart_twin.perception.vestibular import TABLE1
 from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths
 from stewart_twin.platform.safety import (
@@ -24,7 +25,6 @@ from stewart_twin.platform.safety import (
     engage_profile,
     park_profile,
     park_ramp_s_for,
-    validate_cues,
 )
 from stewart_twin.washout.base import PoseCommand
 
@@ -136,11 +136,13 @@ def test_braking_curve_is_exact_and_invariant():
         assert n * a * dt - 1.01 * a * dt / (8 * n) <= vb <= n * a * dt + 1e-15
 
 
-def test_fast_ik_equals_kinematics():
-    layer = SafetyLayer(dt_s=DT)
+def test_single_pose_ik_equals_batch_ik_bit_for_bit():
+    # the layer's hot path (one pose) and the batched kinematics are one function
     rng = np.random.default_rng(0)
-    for p in rng.normal(size=(50, 6)) * np.array([0.3, 0.3, 0.2, 0.3, 0.3, 0.4]):
-        np.testing.assert_allclose(layer._ik(p), leg_lengths(p), rtol=0, atol=1e-13)
+    poses = rng.normal(size=(50, 6)) * np.array([0.3, 0.3, 0.2, 0.3, 0.3, 0.4])
+    batch = leg_lengths(poses)
+    for p, ref in zip(poses, batch, strict=True):
+        np.testing.assert_array_equal(leg_lengths(p), ref)
 
 
 # ------------------------------------------------------------------------------ pass-through
@@ -206,8 +208,8 @@ def test_slam_into_wall_brakes_smoothly(axis, sign):
     assert_leg_invariants(layer, lengths, vel)
     assert layer.counters["rod_clip"] == 0 and layer.counters["leg_backstop"] == 0
     # came to rest at an end stop (within 1 mm of the braking limit) or the Table 4 box
-    at_rod = np.isclose(lengths[-1], layer.leg_max_m - layer._plan_margin, atol=1e-3) | np.isclose(
-        lengths[-1], layer.leg_min_m + layer._plan_margin, atol=1e-3
+    at_rod = np.isclose(lengths[-1], layer.leg_max_m - layer.planner.plan_margin_m, atol=1e-3) | np.isclose(
+        lengths[-1], layer.leg_min_m + layer.planner.plan_margin_m, atol=1e-3
     )
     at_box = np.isclose(pose[-1, axis], TABLE4.pos_max[axis] if sign > 0 else TABLE4.pos_min[axis])
     assert at_rod.any() or at_box

@@ -19,11 +19,12 @@ Conventions used throughout the project
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-GRAVITY_MPS2: float = 9.80665
-"""Standard gravity (m/s^2)."""
+from stewart_twin.core.constants import GRAVITY_MPS2  # re-exported: defined in core.constants
 
 FLIP: NDArray[np.float64] = np.diag([1.0, -1.0, -1.0])
 """Aircraft (x fwd, y right, z down) <-> MuJoCo world (x fwd, y left, z up). Self-inverse."""
@@ -65,20 +66,32 @@ def euler_to_matrix(euler_rad: ArrayLike) -> NDArray[np.float64]:
     """
     e = np.asarray(euler_rad, dtype=float)
     phi, theta, psi = e[..., 0], e[..., 1], e[..., 2]
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
+    m = euler_matrix_entries(
+        np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    )
     r = np.empty(e.shape[:-1] + (3, 3))
-    r[..., 0, 0] = ct * cp
-    r[..., 0, 1] = sf * st * cp - cf * sp
-    r[..., 0, 2] = cf * st * cp + sf * sp
-    r[..., 1, 0] = ct * sp
-    r[..., 1, 1] = sf * st * sp + cf * cp
-    r[..., 1, 2] = cf * st * sp - sf * cp
-    r[..., 2, 0] = -st
-    r[..., 2, 1] = sf * ct
-    r[..., 2, 2] = cf * ct
+    for k, v in enumerate(m):
+        r[..., k // 3, k % 3] = v
     return r
+
+
+def euler_matrix_entries(cf: Any, sf: Any, ct: Any, st: Any, cp: Any, sp: Any) -> tuple[Any, ...]:
+    """The nine entries of T_L (eq 1), row-major, from the cosines and sines of the angles.
+
+    The one formula of the rotation: works on floats (a single pose, fast) and on arrays
+    (batches) with the same operations in the same order, so both give identical bits.
+    """
+    return (
+        ct * cp,
+        sf * st * cp - cf * sp,
+        cf * st * cp + sf * sp,
+        ct * sp,
+        sf * st * sp + cf * cp,
+        cf * st * sp - sf * cp,
+        -st,
+        sf * ct,
+        cf * ct,
+    )
 
 
 def matrix_to_euler(r: ArrayLike) -> NDArray[np.float64]:

@@ -1,0 +1,105 @@
+"""The braking curve: the fastest approach to a wall that can still stop before it.
+
+With semi-implicit Euler (``v_k`` applied over step k, ``x_k = x_{k-1} + v_k dt``) and a
+deceleration ``a`` per step, a velocity ``v`` towards a wall at distance ``d`` can be stopped
+in time if ``d >= (v + a dt / 2)^2 / (2 a)`` (conservative by at most ``a dt^2 / 8``), or
+``v <= d / dt`` while ``v <= a dt``. :func:`braking_speed` is the larger of the two bounds. The
+set is invariant: if ``v_k`` obeys the bound at ``d_{k-1}``, then ``v_k - a dt`` obeys it at
+``d_k``, so the bounds of the next step are never contradictory (``a <=`` the acceleration
+limit). Hence the layer decelerates *within the stroke* instead of clipping position into the
+wall (which would give a velocity step and an acceleration spike at the head).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+F64 = NDArray[np.float64]
+
+__all__ = ["BoxLimiter", "braking_speed"]
+
+
+def braking_speed(distance: ArrayLike, acc: ArrayLike, dt_s: float) -> F64:
+    """Largest velocity towards a wall that can still be stopped before it, per step.
+
+    Parameters
+    ----------
+    distance : array_like
+        Distance to the wall (m or rad), >= 0 (negative values are treated as 0).
+    acc : array_like
+        Deceleration available (m/s^2 or rad/s^2), > 0.
+    dt_s : float
+        Step (s); velocities are applied over a step by semi-implicit Euler.
+
+    Returns
+    -------
+    ndarray
+        ``max(min(d / dt, a dt), sqrt(2 a d) - a dt / 2)`` (m/s or rad/s), >= 0. Invariant under
+        braking at ``a``: see the module docstring.
+    """
+    d = np.maximum(np.asarray(distance, dtype=float), 0.0)
+    a = np.asarray(acc, dtype=float)
+    return np.maximum(np.minimum(d / dt_s, a * dt_s), np.sqrt(2.0 * a * d) - 0.5 * a * dt_s)
+
+
+def brake_fast(d: F64, a_dt: float | F64, two_a: float | F64, inv_dt: float) -> F64:
+    """:func:`braking_speed` with precomputed ``a dt``, ``2 a``, ``1 / dt`` (no checks)."""
+    d = np.maximum(d, 0.0)
+    return np.maximum(np.minimum(d * inv_dt, a_dt), np.sqrt(two_a * d) - 0.5 * a_dt)
+
+
+class BoxLimiter:
+    """Velocity bounds of one step inside a box ``[lo, hi]``: speed, acceleration, braking.
+
+    The common kernel of the pose stage (Table 4 box) and the leg backstop (rod stroke).
+
+    Parameters
+    ----------
+    lo, hi : array_like
+        The box (m or rad).
+    v_max : array_like or float
+        Speed bound (m/s or rad/s).
+    a_max : array_like or float
+        Acceleration bound, also the braking deceleration (m/s^2 or rad/s^2).
+    dt_s : float
+        Step (s).
+    """
+
+    def __init__(
+        self, lo: ArrayLike, hi: ArrayLike, v_max: ArrayLike, a_max: ArrayLike, dt_s: float
+    ) -> None:
+        self.lo = np.array(lo, dtype=float)
+        self.hi = np.array(hi, dtype=float)
+        self.v_max = np.array(v_max, dtype=float) if np.ndim(v_max) else float(v_max)  # type: ignore[arg-type]
+        a = np.array(a_max, dtype=float) if np.ndim(a_max) else float(a_max)  # type: ignore[arg-type]
+        self.dv = a * dt_s
+        self.two_a = 2.0 * a
+        self.inv_dt = 1.0 / dt_s
+        # distance beyond which a braking curve cannot bind (it exceeds the speed limit)
+        vl = self.v_max + 0.5 * self.dv
+        self.d_crit = vl * vl / self.two_a
+        n = self.lo.shape
+        self._inf = np.full(n, np.inf)
+        self._minf = np.full(n, -np.inf)
+
+    def walls(self, x: F64) -> tuple[F64, F64]:
+        """Braking-curve bounds ``(lowest, highest)`` velocity at position ``x``."""
+        d_hi, d_lo = self.hi - x, x - self.lo
+        if bool(((d_hi < self.d_crit) | (d_lo < self.d_crit)).any()):
+            wall_hi = brake_fast(d_hi, self.dv, self.two_a, self.inv_dt)
+            wall_lo = -brake_fast(d_lo, self.dv, self.two_a, self.inv_dt)
+            return wall_lo, wall_hi
+        return self._minf, self._inf  # every face farther than the braking distance
+
+    def bounds(self, x: F64, v: F64) -> tuple[F64, F64, F64, F64]:
+        """Velocity bounds ``(lo, hi)`` of the next step and the walls ``(wall_lo, wall_hi)``.
+
+        ``lo <= hi`` always; where rounding would make them cross, ``hi`` is raised to ``lo``
+        (callers let the walls win afterwards).
+        """
+        wall_lo, wall_hi = self.walls(x)
+        hi = np.minimum(np.minimum(self.v_max, v + self.dv), wall_hi)
+        lo = np.maximum(np.maximum(-self.v_max, v - self.dv), wall_lo)
+        hi = np.maximum(lo, hi)
+        return lo, hi, wall_lo, wall_hi

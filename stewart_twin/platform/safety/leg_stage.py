@@ -1,0 +1,273 @@
+"""Leg limits: the pose-space leg planner and the per-leg backstop.
+
+* :class:`LegPlanner` (pose space). Inverse kinematics of the pose stage's next pose gives the
+  leg rates. If they would exceed ``leg_vel_max_mps``, change by more than
+  ``leg_acc_max_mps2 * dt`` or not leave room to stop before an end stop (proportional braking
+  planned with Table 4's accelerations and ``rod_brake_acc_mps2`` per leg, to half the margin),
+  the pose velocity is moved along a path of Table-4-feasible velocities (hardest proportional
+  braking -> planned braking -> request) as far towards the request as all legs allow. This
+  slows the *whole* motion down along its direction, so the pose keeps Table 4 while the legs
+  keep theirs.
+* :class:`LegBackstop` (leg space). Per leg, independently: speed, acceleration and a braking
+  curve at ``leg_acc_max_mps2`` before each end of the stroke minus the margin; then a
+  last-resort position clip. These guarantee the leg invariants exactly; when the backstop acts
+  (rare: curvature the linear plan missed) the commanded pose is the forward kinematics of the
+  limited legs and may exceed Table 4 for a few steps. It also brakes the legs for an
+  emergency stop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stewart_twin.platform.kinematics import StewartGeometry, leg_lengths, pose_rate_jacobian
+from stewart_twin.platform.safety.braking import BoxLimiter
+from stewart_twin.platform.safety.params import SafetyParams
+from stewart_twin.platform.safety.pose_stage import TOL
+
+F64 = NDArray[np.float64]
+
+__all__ = ["LegBackstop", "LegPlan", "LegPlanner"]
+
+_UNSTICK_LEG_SPEED_MPS = 0.005  # fastest leg of an "unstick" step (gentle: below perception)
+_PLAN_HEADROOM = 0.995  # the planner keeps 0.5 % below the leg speed and acceleration bounds
+
+
+class LegPlan:
+    """Result of :meth:`LegPlanner.limit`.
+
+    Attributes
+    ----------
+    pose_vel : ndarray (6,)
+        Pose velocity (m/s, rad/s).
+    legs : ndarray (6,)
+        Leg lengths of the pose reached with it (m).
+    flags : (rod, leg speed, leg acc)
+        Which leg condition made the planner slow the request down.
+    unstuck : bool
+        The legs were moved straight towards neutral (see :meth:`LegPlanner.limit`).
+    """
+
+    __slots__ = ("flags", "legs", "pose_vel", "unstuck")
+
+    def __init__(
+        self, pose_vel: F64, legs: F64, flags: tuple[bool, bool, bool], unstuck: bool = False
+    ) -> None:
+        self.pose_vel, self.legs, self.flags, self.unstuck = pose_vel, legs, flags, unstuck
+
+
+class LegPlanner:
+    """Keep a Table-4-feasible pose velocity within the legs' limits, in pose space.
+
+    Parameters
+    ----------
+    params : SafetyParams
+    dt_s : float
+        Step (s).
+    geometry : StewartGeometry
+    inv_acc : ndarray (6,)
+        ``1 / Table 4 acceleration`` per DOF (s^2/m, s^2/rad).
+    leg_min_m, leg_max_m : float
+        Rod stroke minus the margin (m).
+    neutral_legs : ndarray (6,)
+        Leg lengths at the neutral pose (m).
+    """
+
+    def __init__(
+        self,
+        params: SafetyParams,
+        dt_s: float,
+        geometry: StewartGeometry,
+        inv_acc: F64,
+        leg_min_m: float,
+        leg_max_m: float,
+        neutral_legs: F64,
+    ) -> None:
+        self.geometry = geometry
+        self.dt_s = dt_s
+        self._inv_dt = 1.0 / dt_s
+        self.plan_margin_m = 0.5 * params.rod_margin_m
+        self._lo = leg_min_m + self.plan_margin_m
+        self._hi = leg_max_m - self.plan_margin_m
+        self._inv_a4 = inv_acc
+        self._a_rod = params.rod_brake_acc_mps2
+        self._vmax = _PLAN_HEADROOM * params.leg_vel_max_mps
+        self._dvmax = _PLAN_HEADROOM * (params.leg_acc_max_mps2 * dt_s)
+        self._s_grid = np.linspace(-1.0, 1.0, 49)[:, None]  # 1/24 steps
+        self._neutral_legs = neutral_legs
+
+    def _ok_rod(self, g: F64, lv: F64) -> NDArray[np.bool_]:
+        """Every leg ends its planned stop inside the band, or moves back inwards."""
+        # a leg already inside the planning band (between the margin and half of it) may
+        # always move back inwards; without that, a platform that came to rest in the band
+        # (the linear plan missed some curvature) could find no admissible velocity at all
+        # and stay stuck there, never parking
+        return (((g >= self._lo) | (lv >= 0.0)) & ((g <= self._hi) | (lv <= 0.0))).all(axis=-1)
+
+    def limit(
+        self,
+        x: F64,
+        v: F64,
+        legs: F64,
+        lv_prev: F64,
+        v_a: F64,
+        legs_a: F64,
+        lo_b: F64,
+        hi_b: F64,
+        may_unstick: bool,
+    ) -> LegPlan:
+        """Limit the pose stage's velocity ``v_a`` (its legs ``legs_a``) for the legs.
+
+        Conditions on a candidate pose velocity (leg rates ``ldot`` by exact IK):
+
+        * rod end stops: stopping is planned as proportional braking of the pose velocity
+          (all DOF reach rest together) within Table 4's accelerations and
+          ``rod_brake_acc_mps2`` per leg, taking ``T = max(max_j |v_j| / a_j,
+          max_i |ldot_i| / a_rod)``; leg i then travels about ``ldot_i (dt + T / 2)``, which
+          must fit before its end stop (minus half the margin);
+        * leg speed ``|ldot| <= leg_vel_max`` and leg acceleration
+          ``|ldot - ldot_prev| <= leg_acc_max dt`` (each with 0.5 % headroom).
+
+        If ``v_a`` fails, the velocity is taken on the path from the hardest proportional
+        braking Table 4 allows, through the planned braking continuation of the current
+        velocity ``v``, to ``v_a`` (grid of 1/24 per segment, leg rates interpolated linearly),
+        as far towards ``v_a`` as satisfies every condition (else the rod condition alone). All
+        points of that path obey Table 4 (``lo_b``, ``hi_b``), so braking is
+        direction-preserving and the pose stays within Table 4.
+
+        With ``may_unstick`` (parking, or washing back after a fault) a platform stuck at rest
+        (every step along the request would first push some leg further into the planning
+        band; the request is per DOF, not a straight line in leg space) moves every leg
+        straight back towards neutral instead, gently (fastest leg 5 mm/s, within every
+        limit). During the ride, resting against a limit the washout pushes into is correct.
+
+        Parameters
+        ----------
+        x, v : ndarray (6,)
+            Current pose and pose velocity.
+        legs, lv_prev : ndarray (6,)
+            Current leg lengths (m) and leg velocities (m/s).
+        """
+        dt, inv_dt = self.dt_s, self._inv_dt
+        inv_a4, a_rod = self._inv_a4, self._a_rod
+        vmax, dvmax = self._vmax, self._dvmax
+        lv_a = (legs_a - legs) * inv_dt
+        t_a = max(float((np.abs(v_a) * inv_a4).max()), float(np.abs(lv_a).max()) / a_rod)
+        g = legs + lv_a * (dt + 0.5 * t_a)
+        f_rod = not bool(self._ok_rod(g, lv_a))
+        f_vel = float(np.abs(lv_a).max()) > vmax
+        f_acc = float(np.abs(lv_a - lv_prev).max()) > dvmax
+        if not (f_rod or f_vel or f_acc):
+            return LegPlan(v_a, legs_a, (False, False, False))
+        t4 = float((np.abs(v) * inv_a4).max())
+        t0 = max(t4, float(np.abs(lv_prev).max()) / a_rod)
+        v_b = v * max(0.0, 1.0 - dt / t0) if t0 > 0.0 else np.zeros(6)
+        v_c = v * max(0.0, 1.0 - dt / t4) if t4 > 0.0 else np.zeros(6)
+        v_b = np.minimum(np.maximum(v_b, lo_b), hi_b)
+        v_c = np.minimum(np.maximum(v_c, lo_b), hi_b)
+        geom = self.geometry
+        lv_b = (leg_lengths(x + v_b * dt, geom) - legs) * inv_dt
+        lv_c = (leg_lengths(x + v_c * dt, geom) - legs) * inv_dt
+        # candidates: s in [-1, 0] from v_c to v_b, s in [0, 1] from v_b to v_a
+        s = self._s_grid
+        vv = np.where(s >= 0.0, v_b + s * (v_a - v_b), v_b - s * (v_c - v_b))
+        lv = np.where(s >= 0.0, lv_b + s * (lv_a - lv_b), lv_b - s * (lv_c - lv_b))
+        tt = np.maximum((np.abs(vv) * inv_a4).max(axis=1), np.abs(lv).max(axis=1) / a_rod)
+        gg = legs + lv * (dt + 0.5 * tt[:, None])
+        ok_rod = self._ok_rod(gg, lv)
+        ok = ok_rod & (np.abs(lv).max(axis=1) <= vmax)
+        ok &= np.abs(lv - lv_prev).max(axis=1) <= dvmax
+        if bool(ok.any()):
+            k = int(np.flatnonzero(ok)[-1])
+        elif bool(ok_rod.any()):
+            k = int(np.flatnonzero(ok_rod)[-1])
+        else:
+            k = 0
+        v_new = vv[k].copy()
+        unstuck = False
+        if may_unstick and float(np.abs(v_new).max()) <= 1e-12 and float(np.abs(v_a).max()) > 1e-12:
+            v_new, unstuck = self._unstick(x, legs, lo_b, hi_b, lv_prev)
+        return LegPlan(v_new, leg_lengths(x + v_new * dt, geom), (f_rod, f_vel, f_acc), unstuck)
+
+    def _unstick(
+        self, x: F64, legs: F64, lo_b: F64, hi_b: F64, lv_prev: F64
+    ) -> tuple[F64, bool]:
+        """Pose velocity moving all legs linearly towards neutral, within every bound."""
+        dl = self._neutral_legs - legs
+        if float(np.abs(dl).max()) <= 1e-9:
+            return np.zeros(6), False
+        try:
+            v_dir = np.linalg.solve(pose_rate_jacobian(x, self.geometry), dl)
+        except np.linalg.LinAlgError:
+            return np.zeros(6), False
+        if not bool(np.isfinite(v_dir).all()):
+            return np.zeros(6), False
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = np.where(v_dir > 0.0, hi_b, lo_b)
+            s_pose = np.where(v_dir != 0.0, bound / v_dir, np.inf)
+        s = float(np.min(s_pose))
+        amax = float(np.abs(dl).max())
+        s = min(s, self._vmax / amax, self._dvmax / amax, _UNSTICK_LEG_SPEED_MPS / amax)
+        if float(np.abs(lv_prev).max()) > 0.0:
+            return np.zeros(6), False  # only from rest: the leg-acc bound assumes lv_prev = 0
+        return v_dir * max(0.0, s), True
+
+
+class LegBackstop:
+    """Per-leg speed, acceleration and braking-curve limits inside the stroke minus the margin.
+
+    Parameters
+    ----------
+    params : SafetyParams
+    dt_s : float
+        Step (s).
+    leg_min_m, leg_max_m : float
+        Rod stroke minus the margin (m).
+    """
+
+    def __init__(self, params: SafetyParams, dt_s: float, leg_min_m: float, leg_max_m: float):
+        self.box = BoxLimiter(
+            np.full(6, leg_min_m),
+            np.full(6, leg_max_m),
+            params.leg_vel_max_mps,
+            params.leg_acc_max_mps2,
+            dt_s,
+        )
+        self.leg_min_m, self.leg_max_m = leg_min_m, leg_max_m
+        self._estop_dv = params.estop_acc_mps2 * dt_s
+        self._tol = TOL * params.leg_vel_max_mps
+
+    def limit(self, legs: F64, v: F64, v_des: F64) -> tuple[F64, bool]:
+        """Limit the desired leg velocities ``v_des`` (legs at ``legs``, moving at ``v``).
+
+        Returns the velocities and whether anything was limited.
+        """
+        lo, hi, wall_lo, wall_hi = self.box.bounds(legs, v)
+        tol = self._tol
+        if bool(((v_des <= hi + tol) & (v_des >= lo - tol)).all()):
+            return np.minimum(np.maximum(v_des, lo), hi), False
+        # one common scale on the velocity change of the legs whose current velocity is
+        # feasible; a leg that must brake (current velocity above its curve) is clipped alone
+        delta = v_des - v
+        feasible = (v <= hi) & (v >= lo)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(delta > 0.0, hi - v, lo - v)
+            s_i = np.where(feasible & (np.abs(delta) > 0.0), room / delta, 1.0)
+        s = min(max(float(s_i.min()), 0.0), 1.0)
+        v_new = np.minimum(np.maximum(v + s * delta, lo), hi)
+        # the walls win over everything else (only matters if rounding made bounds cross)
+        v_new = np.minimum(np.maximum(v_new, wall_lo), wall_hi)
+        return v_new, True
+
+    def clip(self, legs: F64) -> tuple[F64, bool]:
+        """Last-resort position clip to the stroke minus the margin, and whether it acted."""
+        clipped = np.minimum(np.maximum(legs, self.leg_min_m), self.leg_max_m)
+        return clipped, bool((clipped != legs).any())
+
+    def estop_velocity(self, v: F64) -> F64:
+        """Leg velocities of the next emergency-stop step: all legs slow down together."""
+        vmax = float(np.abs(v).max())
+        if vmax <= 0.0:
+            return np.zeros(6)
+        return v * max(0.0, 1.0 - self._estop_dv / vmax)
