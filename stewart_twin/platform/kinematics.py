@@ -211,7 +211,6 @@ def leg_lengths(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
     p = np.asarray(pose, dtype=float)
     if p.shape == (6,):
         legs = _legs_one(p, geom)
-        return np.sqrt(np.einsum("ij,ij->i", legs, legs))  # TEMP
     else:
         legs = _legs(p, geom)[0]
     return np.sqrt(np.sum(legs * legs, axis=-1))
