@@ -447,7 +447,7 @@ def _ideal_score(pose: F64, ref: F64, dt_s: float, head_offset_aircraft_m: F64) 
 def _validate_cues(cues: AircraftCues) -> None:
     """Batch screening before anything runs (the safety layer's, when installed)."""
     try:
-        from stewart_twin.platform.safety import validate_cues
+        from stewart_twin.cues.validation import validate_cues
     except ModuleNotFoundError as exc:
         if exc.name != "stewart_twin.platform.safety":
             raise

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from stewart_twin.cues.validation import check_structure
+
 F64 = NDArray[np.float64]
 
 
@@ -61,15 +63,7 @@ class AircraftCues:
     phase: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        n = self.t_s.shape[0]
-        if self.t_s.ndim != 1 or n < 2:
-            raise ValueError(f"{self.name}: t_s must be 1-D with at least 2 samples")
-        attrs = ("f_mps2", "omega_rad_s") + (("euler_rad",) if self.euler_rad is not None else ())
-        for attr in attrs:
-            if getattr(self, attr).shape != (n, 3):
-                raise ValueError(f"{self.name}: {attr} must have shape ({n}, 3)")
-        if not np.all(np.diff(self.t_s) > 0.0):
-            raise ValueError(f"{self.name}: t_s must be strictly increasing")
+        check_structure(self.name, self.t_s, self.f_mps2, self.omega_rad_s, self.euler_rad)
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])

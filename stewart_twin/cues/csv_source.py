@@ -28,6 +28,7 @@ import numpy as np
 
 from stewart_twin.core.errors import UserError
 from stewart_twin.cues import AircraftCues
+from stewart_twin.cues.validation import CueProblem, first_problem
 
 REQUIRED_COLUMNS: tuple[str, ...] = (
     "t_s",
@@ -89,6 +90,7 @@ def read_cues_csv(path: str | Path, *, max_bytes: int = MAX_CSV_BYTES) -> Aircra
             numeric = [i for i, h in enumerate(header) if h != PHASE_COLUMN]
             phase_idx = header.index(PHASE_COLUMN) if PHASE_COLUMN in header else None
             rows: list[list[float]] = []
+            lines: list[int] = []
             phases: list[str] = []
             ncol = len(header)
             for row in reader:
@@ -101,23 +103,13 @@ def read_cues_csv(path: str | Path, *, max_bytes: int = MAX_CSV_BYTES) -> Aircra
                 for i in numeric:
                     cell = row[i].strip()
                     try:
-                        x = float(cell)
+                        vals.append(float(cell))
                     except ValueError:
                         raise UserError(
                             f"{p}: line {line}, column '{header[i]}': {cell!r} is not a number"
                         ) from None
-                    if not math.isfinite(x):
-                        raise UserError(
-                            f"{p}: line {line}, column '{header[i]}': {cell!r} is not finite "
-                            "(NaN and inf are not allowed)"
-                        )
-                    vals.append(x)
-                if rows and vals[0] <= rows[-1][0]:
-                    raise UserError(
-                        f"{p}: line {line}, column 't_s': time {vals[0]!r} is not greater than "
-                        f"the previous {rows[-1][0]!r} (time must be strictly increasing)"
-                    )
                 rows.append(vals)
+                lines.append(line)
                 if phase_idx is not None:
                     phases.append(row[phase_idx].strip())
     except UnicodeDecodeError as exc:
@@ -129,14 +121,40 @@ def read_cues_csv(path: str | Path, *, max_bytes: int = MAX_CSV_BYTES) -> Aircra
     euler = np.column_stack([col[c] for c in EULER_COLUMNS]) if EULER_COLUMNS[0] in col else None
     known = set(REQUIRED_COLUMNS) | set(EULER_COLUMNS)
     extras = {h: np.ascontiguousarray(col[h]) for h in header if h not in known and h in col}
+    f = np.column_stack([col["fx_mps2"], col["fy_mps2"], col["fz_mps2"]])
+    w = np.column_stack([col["p_rad_s"], col["q_rad_s"], col["r_rad_s"]])
+    problem = first_problem(col["t_s"], f, w, euler, bounds=None, extras=extras)
+    if problem is not None:
+        raise UserError(_problem_text(p, problem, lines, col["t_s"]))
     return AircraftCues(
         name=p.stem,
         t_s=np.ascontiguousarray(col["t_s"]),
-        f_mps2=np.column_stack([col["fx_mps2"], col["fy_mps2"], col["fz_mps2"]]),
-        omega_rad_s=np.column_stack([col["p_rad_s"], col["q_rad_s"], col["r_rad_s"]]),
+        f_mps2=f,
+        omega_rad_s=w,
         euler_rad=euler,
         extras=extras,
         phase=tuple(phases) if phase_idx is not None else None,
+    )
+
+
+_COLUMNS = {
+    "t_s": ("t_s",),
+    "f_mps2": REQUIRED_COLUMNS[1:4],
+    "omega_rad_s": REQUIRED_COLUMNS[4:7],
+    "euler_rad": EULER_COLUMNS,
+}
+
+
+def _problem_text(p: Path, problem: CueProblem, lines: list[int], t: np.ndarray) -> str:
+    """A :class:`CueProblem` in the reader's words: file, line, column."""
+    k = problem.index
+    column = _COLUMNS.get(problem.quantity, (problem.quantity,))[problem.axis]
+    where = f"{p}: line {lines[k]}, column '{column}'"
+    if not math.isfinite(problem.value):
+        return f"{where}: {str(problem.value)!r} is not finite (NaN and inf are not allowed)"
+    return (
+        f"{where}: time {float(t[k])!r} is not greater than the previous {float(t[k - 1])!r} "
+        "(time must be strictly increasing)"
     )
 
 
@@ -192,8 +210,12 @@ def write_cues_csv(cues: AircraftCues, path: str | Path) -> None:
     for name, c in zip(header, cols, strict=True):
         if c.shape != (n,):
             raise ValueError(f"column {name} has shape {c.shape}, expected ({n},)")
-        if not np.all(np.isfinite(c)):
-            raise ValueError(f"column {name} has non-finite values")
+    problem = first_problem(
+        cues.t_s, cues.f_mps2, cues.omega_rad_s, cues.euler_rad, bounds=None, extras=cues.extras
+    )
+    if problem is not None:
+        column = _COLUMNS.get(problem.quantity, (problem.quantity,))[problem.axis]
+        raise ValueError(f"column {column} has non-finite values (sample {problem.index})")
     phase = cues.phase
     if phase is not None:
         if len(phase) != n:

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from stewart_twin.cues import AircraftCues
+from stewart_twin.cues.validation import check_sample_interval
 
 
 def uniform_grid(duration_s: float, dt_s: float) -> np.ndarray:
@@ -42,8 +43,7 @@ def resample_cues(
         result is continuous, e.g. psi may leave [0, 2 pi)); the phase label is the one in force
         at each new time (the last original sample at or before it).
     """
-    if not (dt_s > 0.0 and math.isfinite(dt_s)):
-        raise ValueError(f"dt_s must be a positive finite number, got {dt_s}")
+    check_sample_interval(dt_s)
     t0 = float(cues.t_s[0])
     t_rel = cues.t_s - t0
     span = float(t_rel[-1])

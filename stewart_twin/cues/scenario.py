@@ -66,6 +66,7 @@ from stewart_twin.core.resources import SCENARIOS_DIR
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.aircraft.jsbsim_source import AIRCRAFT
 from stewart_twin.cues.aircraft.pilot import ENTRY_MODES, FAA_BANK_DEG, UPSET_KINDS, PilotConfig
+from stewart_twin.cues.validation import check_sample_interval
 
 FAA_SCENARIOS: tuple[str, ...] = ("nose_low", "nose_high", "bank_nose_low", "bank_nose_high")
 """The four FAA upset scenarios bundled in ``scenarios/``."""
@@ -443,9 +444,7 @@ def scenario_cues(scenario: Scenario, dt_s: float | None = None) -> AircraftCues
     from stewart_twin.cues.csv_source import read_cues_csv
     from stewart_twin.cues.resample import resample_cues
 
-    dt = scenario.dt_s if dt_s is None else float(dt_s)
-    if not (dt > 0.0 and math.isfinite(dt)):
-        raise ValueError(f"dt_s must be a positive finite number, got {dt_s}")
+    dt = check_sample_interval(scenario.dt_s if dt_s is None else dt_s)
     if scenario.source == "csv":
         raw = read_cues_csv(scenario.csv_path)
         try:

@@ -14,6 +14,7 @@ Three levels, from cheap to strict:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -69,7 +70,7 @@ class CueProblem:
     index : int
         Sample index.
     quantity : str
-        ``t_s``, ``f_mps2``, ``omega_rad_s`` or ``euler_rad``.
+        ``t_s``, ``f_mps2``, ``omega_rad_s``, ``euler_rad`` or the name of an extra channel.
     axis : int
         Component 0-2 (0 for ``t_s``).
     value : float
@@ -108,18 +109,23 @@ def check_structure(
         raise ValueError(f"{name}: t_s must be strictly increasing")
 
 
+_AFTER_PREVIOUS = "finite and > the previous sample's time"
+
+
 def first_problem(
     t_s: ArrayLike,
     f_mps2: ArrayLike,
     omega_rad_s: ArrayLike,
     euler_rad: ArrayLike | None = None,
     bounds: CueBounds | None = SCREENING_BOUNDS,
+    extras: Mapping[str, ArrayLike] | None = None,
 ) -> CueProblem | None:
     """The earliest bad sample, or ``None``.
 
-    Bad: a non-finite time or one not after the previous sample's, a non-finite value, and
-    (unless ``bounds`` is ``None``) a specific-force or body-rate component beyond ``bounds``.
-    At equal index the time comes first, then the channels in argument order.
+    Bad: a non-finite time or one not after the previous sample's, a non-finite value (also
+    in the ``extras`` channels, each reported as quantity = its name, axis 0), and (unless
+    ``bounds`` is ``None``) a specific-force or body-rate component beyond ``bounds``. At
+    equal index the time comes first, then the channels in argument order.
     """
     t = np.asarray(t_s, dtype=float)
     f_lim = bounds.f_mps2 if bounds is not None else math.inf
@@ -130,21 +136,23 @@ def first_problem(
     ]
     if euler_rad is not None:
         channels.append(("euler_rad", np.asarray(euler_rad, dtype=float), math.inf, "rad"))
+    for name, v in (extras or {}).items():
+        channels.append((name, np.asarray(v, dtype=float).reshape(-1, 1), math.inf, ""))
     n = t.shape[0]
     bad_t = ~np.isfinite(t)
     bad_t[1:] |= ~(np.diff(t) > 0.0)
     first = int(np.argmax(bad_t)) if bad_t.any() else n
     out = None
     if first < n:
-        out = CueProblem(first, "t_s", 0, float(t[first]), "finite and > the previous sample's time")
+        out = CueProblem(first, "t_s", 0, float(t[first]), _AFTER_PREVIOUS)
     for quantity, v, bound, unit in channels:
-        for axis in range(3):
+        rng = f"finite, |value| <= {bound:.6g} {unit}" if math.isfinite(bound) else "finite"
+        for axis in range(v.shape[1]):
             bad = ~np.isfinite(v[:, axis]) | (np.abs(v[:, axis]) > bound)
             if bad.any():
                 k = int(np.argmax(bad))
                 if k < first:
                     first = k
-                    rng = f"finite, |value| <= {bound:.6g} {unit}" if math.isfinite(bound) else "finite"
                     out = CueProblem(k, quantity, axis, float(v[k, axis]), rng)
     return out
 
