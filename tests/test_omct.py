@@ -21,8 +21,8 @@ from stewart_twin.analysis.omct import (
     fit_sine,
     make_excitation,
     run_omct,
-    write_omct_json,
 )
+from stewart_twin.analysis.omct_io import load_boundaries, load_omct_json, write_omct_json
 from stewart_twin.core.errors import UserError
 from stewart_twin.core.frames import GRAVITY_MPS2, gravity_specific_force_body
 from stewart_twin.cues import AircraftCues
@@ -274,7 +274,7 @@ def test_cli_user_errors(tmp_path, capsys) -> None:
 
 
 def test_plot_and_boundaries(tmp_path) -> None:
-    from stewart_twin.viz.omct_plot import load_boundaries, load_omct_json, plot_omct
+    from stewart_twin.viz.omct_plot import plot_omct
 
     cfg = OmctConfig(workers=1, frequencies_rad_s=(0.631, 2.512, 10.0), **FAST)
     res = run_omct(LinearChain(), "linear", cfg)

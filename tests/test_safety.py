@@ -208,8 +208,9 @@ def test_slam_into_wall_brakes_smoothly(axis, sign):
     assert_leg_invariants(layer, lengths, vel)
     assert layer.counters["rod_clip"] == 0 and layer.counters["leg_backstop"] == 0
     # came to rest at an end stop (within 1 mm of the braking limit) or the Table 4 box
-    at_rod = np.isclose(lengths[-1], layer.leg_max_m - layer.planner.plan_margin_m, atol=1e-3) | np.isclose(
-        lengths[-1], layer.leg_min_m + layer.planner.plan_margin_m, atol=1e-3
+    band = layer.planner.plan_margin_m
+    at_rod = np.isclose(lengths[-1], layer.leg_max_m - band, atol=1e-3) | np.isclose(
+        lengths[-1], layer.leg_min_m + band, atol=1e-3
     )
     at_box = np.isclose(pose[-1, axis], TABLE4.pos_max[axis] if sign > 0 else TABLE4.pos_min[axis])
     assert at_rod.any() or at_box

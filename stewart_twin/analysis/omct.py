@@ -27,7 +27,7 @@ output measured at the same point, gain and phase at 12 log-spaced frequencies).
 standard's input-amplitude table and the published fidelity boundaries could not be
 retrieved**, so this module does not claim to reproduce them: the amplitudes below are this
 project's own choice (documented, inside the platform's limits) and no boundary is drawn unless
-the user supplies one (``--boundaries FILE``, see :mod:`stewart_twin.viz.omct_plot`).
+the user supplies one (``--boundaries FILE``, see :mod:`stewart_twin.analysis.omct_io`).
 
 The ten tests
 -------------
@@ -103,15 +103,11 @@ nonlinearity, saturation or noise).
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal, Protocol
 
 import numpy as np
@@ -846,22 +842,6 @@ def run_omct(
             for fut in as_completed(futures):
                 report(fut.result())
     return assemble(washout, cfg, runs, time.perf_counter() - t0)
-
-
-def write_omct_json(result: OmctResult, path: str | os.PathLike[str]) -> Path:
-    """Write ``result.to_dict()`` to ``path`` atomically (temp file + ``os.replace``)."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=p.name + ".", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(result.to_dict(), fh, indent=1)
-            fh.write("\n")
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return p
 
 
 # --- the real chain ------------------------------------------------------------------------

@@ -16,8 +16,8 @@ from stewart_twin.analysis.omct import (
     OmctConfig,
     PipelineChain,
     run_omct,
-    write_omct_json,
 )
+from stewart_twin.analysis.omct_io import load_boundaries, write_omct_json
 from stewart_twin.core.errors import UserError
 
 # --- CLI -----------------------------------------------------------------------------------
@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--boundaries",
         type=Path,
         default=None,
-        help="JSON file of fidelity boundaries to draw (see stewart_twin.viz.omct_plot)",
+        help="JSON file of fidelity boundaries to draw (see stewart_twin.analysis.omct_io)",
     )
     parser.add_argument("--no-plot", action="store_true", help="write omct.json only")
     parser.add_argument(
@@ -90,8 +90,6 @@ def main(args: argparse.Namespace) -> int:
         raise UserError(f"--out {out}: exists and is not a directory")
     boundaries = None
     if args.boundaries is not None and not args.no_plot:
-        from stewart_twin.viz.omct_plot import load_boundaries
-
         boundaries = load_boundaries(args.boundaries)
     cfg = OmctConfig(
         frequencies_rad_s=_parse_frequencies(args.frequencies),

@@ -19,6 +19,7 @@ from stewart_twin.analysis.tuning import (
     load_faa_data,
     tune,
 )
+from stewart_twin.core.atomic import write_atomic
 from stewart_twin.core.limits import DOF_NAMES
 from stewart_twin.registry import TUNED_PATH
 from stewart_twin.washout.classical import ClassicalParams, direct_gains
@@ -138,7 +139,5 @@ def main(args: argparse.Namespace) -> int:
 
 def _write_json(doc: dict[str, Any], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(out.suffix + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=2) + "\n")
-    tmp.replace(out)
+    write_atomic(out, json.dumps(doc, indent=2) + "\n")
     print(f"tune: wrote {out}", flush=True)

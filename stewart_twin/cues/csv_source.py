@@ -20,12 +20,11 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from stewart_twin.core.atomic import write_atomic
 from stewart_twin.core.errors import UserError
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.validation import CueProblem, first_problem
@@ -180,7 +179,7 @@ def _check_header(p: Path, header: list[str]) -> None:
 
 
 def write_cues_csv(cues: AircraftCues, path: str | Path) -> None:
-    """Write cues in the CSV schema, atomically (temporary file, then ``os.replace``).
+    """Write cues in the CSV schema, atomically (:func:`~stewart_twin.core.atomic.write_atomic`).
 
     Column order: the required columns, the Euler angles (if present), the extras in their
     insertion order, then ``phase`` (if present). Floats are written with ``repr`` so that
@@ -191,7 +190,7 @@ def write_cues_csv(cues: AircraftCues, path: str | Path) -> None:
     cues : AircraftCues
         The time series.
     path : str or Path
-        Destination; its directory must exist.
+        Destination (its directory is created if missing).
     """
     p = Path(path)
     for name in cues.extras:
@@ -224,18 +223,11 @@ def write_cues_csv(cues: AircraftCues, path: str | Path) -> None:
             raise ValueError("phase labels must not contain commas, quotes or newlines")
         header.append(PHASE_COLUMN)
     table = np.column_stack(cols).tolist()  # Python floats: repr is the exact shortest form
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(",".join(header) + "\n")
-            if phase is None:
-                fh.writelines(",".join(map(repr, row)) + "\n" for row in table)
-            else:
-                fh.writelines(
-                    ",".join(map(repr, row)) + "," + ph + "\n"
-                    for row, ph in zip(table, phase, strict=True)
-                )
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    lines = [",".join(header) + "\n"]
+    if phase is None:
+        lines += [",".join(map(repr, row)) + "\n" for row in table]
+    else:
+        lines += [
+            ",".join(map(repr, row)) + "," + ph + "\n" for row, ph in zip(table, phase, strict=True)
+        ]
+    write_atomic(p, "".join(lines))

@@ -30,8 +30,9 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from stewart_twin.core.constants import HEAD_OFFSET_AIRCRAFT_M
 from stewart_twin.core.errors import SimulationError
-from stewart_twin.core.frames import FLIP, matrix_to_euler
+from stewart_twin.core.frames import FLIP, matrix_to_euler, vec_aircraft_to_world
 from stewart_twin.core.resources import MODELS_DIR
 from stewart_twin.platform.kinematics import GEOMETRY
 
@@ -41,15 +42,11 @@ N_LEGS = 6
 LEG_ACTUATORS: tuple[str, ...] = tuple(f"leg_{i}" for i in range(1, N_LEGS + 1))
 """Actuator names, in leg order (same order as the kinematics' b_i / q_i)."""
 
-HEAD_OFFSET_M: F64 = np.array([0.0, 0.0, 1.0])
+HEAD_OFFSET_M: F64 = vec_aircraft_to_world(HEAD_OFFSET_AIRCRAFT_M)
 """Default pilot-head (IMU site) position in the platform frame, MuJoCo axes (x fwd, y left,
-z up): 1.0 m above the centre of the platform joint plane (m). Matches ``head_imu`` in
-``models/stewart.xml``."""
+z up): :data:`stewart_twin.core.constants.HEAD_OFFSET_AIRCRAFT_M` in world axes (m). Matches
+``head_imu`` in ``models/stewart.xml``."""
 HEAD_OFFSET_M.setflags(write=False)
-
-HEAD_OFFSET_AIRCRAFT_M: F64 = FLIP @ HEAD_OFFSET_M
-"""The same default head offset in the platform frame, aircraft axes (z down): (0, 0, -1.0) m."""
-HEAD_OFFSET_AIRCRAFT_M.setflags(write=False)
 
 DEFAULT_MODEL: Path = MODELS_DIR / "scene.xml"
 

@@ -5,8 +5,7 @@ Only the ``fly`` command imports this module (matplotlib, Agg backend); the core
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from pathlib import Path
 
 import matplotlib
@@ -15,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from stewart_twin.core.atomic import write_atomic  # noqa: E402
 from stewart_twin.core.frames import GRAVITY_MPS2  # noqa: E402
 from stewart_twin.cues import AircraftCues  # noqa: E402
 
@@ -97,12 +97,9 @@ def plot_flight(cues: AircraftCues, path: str | Path, title: str = "") -> None:
         handles = [plt.Rectangle((0, 0), 1, 1, color=_PHASE_COLOURS.get(p, "#eee")) for p in seen]
         fig.legend(handles, seen, loc="lower center", ncol=len(seen), fontsize=8)
     fig.tight_layout(rect=(0, 0.03, 1, 1))
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".png", dir=p.parent)
-    os.close(fd)
+    buf = io.BytesIO()
     try:
-        fig.savefig(tmp, dpi=90)
-        os.replace(tmp, p)
+        fig.savefig(buf, format="png", dpi=90)
     finally:
         plt.close(fig)
-        Path(tmp).unlink(missing_ok=True)
+    write_atomic(path, buf.getvalue())

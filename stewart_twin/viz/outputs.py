@@ -8,31 +8,23 @@ Files of a run folder ``DIR`` (all read from a :class:`~stewart_twin.loop.RunRes
 * ``run.rrd``: rerun recording (:mod:`stewart_twin.viz.rrd`).
 * ``cues.png``: Figure 6 layout (:mod:`stewart_twin.viz.plotting`).
 
-Atomicity: every file is first written completely into a hidden staging folder next to its
-destination (same file system); only when *all* files of the set are complete are they moved into
-place with :func:`os.replace`, with Ctrl-C (SIGINT) blocked during those few renames. An exception
-or a KeyboardInterrupt before that leaves the destination untouched (the previous complete outputs
-or none) and removes the staging folder.
+Atomicity (:func:`stewart_twin.core.atomic.write_atomic_set`): the files are staged next to their
+destination and moved into place only when *all* of them are complete, so an exception or a
+KeyboardInterrupt leaves the previous complete outputs (or none).
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import json
 import math
-import os
-import shutil
-import signal
-import tempfile
-import threading
-from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from stewart_twin.core.atomic import Writer, write_atomic_set
 from stewart_twin.loop import RunResult
 
 _F = ("fx_mps2", "fy_mps2", "fz_mps2", "p_rad_s", "q_rad_s", "r_rad_s")
@@ -123,73 +115,6 @@ def metrics_json(result: RunResult) -> str:
     return dumps_json(result.metrics)
 
 
-# --------------------------------------------------------------------------------------------
-# atomic file sets
-# --------------------------------------------------------------------------------------------
-
-
-@contextlib.contextmanager
-def _sigint_blocked() -> Iterator[None]:
-    """Defer SIGINT while the block runs (main thread on POSIX only; else a no-op)."""
-    can = (
-        hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread()
-    )
-    if not can:
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
-Writer = Callable[[Path], None]
-"""Writes one complete file at the given (staging) path."""
-
-
-def write_atomic_set(out_dir: Path | str, writers: dict[str, Writer]) -> list[Path]:
-    """Write a set of files into ``out_dir`` so that the set appears complete or not at all.
-
-    Parameters
-    ----------
-    out_dir : path
-        Destination folder (created if missing).
-    writers : dict of file name -> callable(path)
-        Each callable writes its whole file at the staging path it is given.
-
-    Returns
-    -------
-    list of Path
-        The final paths, in ``writers`` order.
-    """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".staging-", dir=out))
-    try:
-        for name, write in writers.items():
-            write(stage / name)
-            if not (stage / name).is_file():
-                raise RuntimeError(f"writer for {name} produced no file")
-        for name in writers:
-            with open(stage / name, "rb") as fh:
-                os.fsync(fh.fileno())
-        final = [out / name for name in writers]
-        with _sigint_blocked():
-            for name, dst in zip(writers, final, strict=True):
-                os.replace(stage / name, dst)
-        return final
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
-
-
-def _text_writer(text: str) -> Writer:
-    def write(path: Path) -> None:
-        path.write_text(text, encoding="utf-8")
-
-    return write
-
-
 def write_run_outputs(
     result: RunResult, out_dir: Path | str, rrd: bool = True, png: bool = True
 ) -> list[Path]:
@@ -198,9 +123,9 @@ def write_run_outputs(
     Everything is staged first and moved into ``out_dir`` only when complete (see module
     docstring). Returns the written paths.
     """
-    writers: dict[str, Writer] = {
-        "timeseries.csv": _text_writer(timeseries_csv(result)),
-        "metrics.json": _text_writer(metrics_json(result)),
+    writers: dict[str, Writer | str] = {
+        "timeseries.csv": timeseries_csv(result),
+        "metrics.json": metrics_json(result),
     }
     if rrd:
         from stewart_twin.viz.rrd import write_rrd

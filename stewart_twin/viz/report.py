@@ -10,8 +10,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from stewart_twin.core.atomic import write_atomic_set
 from stewart_twin.core.limits import DOF_NAMES
-from stewart_twin.viz.outputs import dumps_json, write_atomic_set
+from stewart_twin.viz.outputs import dumps_json
 
 REPORT_FILES: tuple[str, ...] = ("report.md", "summary.json", "comparison.png")
 
@@ -213,8 +214,8 @@ def write_report(
     return write_atomic_set(
         out,
         {
-            "report.md": lambda p: p.write_text(md, encoding="utf-8"),
-            "summary.json": lambda p: p.write_text(dumps_json(summary), encoding="utf-8"),
+            "report.md": md,
+            "summary.json": dumps_json(summary),
             "comparison.png": lambda p: plot_comparison(metrics, washouts, p),
         },
     )

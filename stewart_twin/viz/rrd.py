@@ -28,6 +28,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from stewart_twin.core.constants import HEAD_OFFSET_AIRCRAFT_M
+from stewart_twin.core.frames import vec_aircraft_to_world
 from stewart_twin.core.limits import DOF_NAMES
 from stewart_twin.loop import RunResult
 from stewart_twin.platform import kinematics
@@ -62,21 +64,10 @@ SIGNAL_LABELS = {
     "yaw": "yaw rate (rad/s)",
 }
 
-HEAD_OFFSET_WORLD_M: tuple[float, float, float] = (0.0, 0.0, 1.0)
-"""Fallback head position above the platform frame (world axes, m) if the twin has none."""
-
 
 def head_offset_world_m() -> np.ndarray:
-    """Head / IMU position in the platform frame, world axes (m), from the twin if installed."""
-    try:
-        from stewart_twin.platform import twin
-    except ModuleNotFoundError:
-        return np.array(HEAD_OFFSET_WORLD_M)
-    for name in ("HEAD_OFFSET_M", "HEAD_OFFSET_WORLD_M", "HEAD_POS_M"):
-        v = getattr(twin, name, None)
-        if v is not None:
-            return np.asarray(v, dtype=float).reshape(3)
-    return np.array(HEAD_OFFSET_WORLD_M)
+    """Head / IMU position in the platform frame, world axes (m)."""
+    return vec_aircraft_to_world(HEAD_OFFSET_AIRCRAFT_M)
 
 
 def entity_paths() -> list[str]:

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from stewart_twin.core.constants import HEAD_OFFSET_AIRCRAFT_M
 from stewart_twin.perception.vestibular import (
     DEFAULT_MODEL,
     TILT_MATRIX,
@@ -54,13 +55,6 @@ VEL = slice(6, 12)
 VES = slice(12, 24)
 """State slice of the vestibular filters (otolith 6, canal 6)."""
 N_STATES = 24
-
-HEAD_OFFSET_AIRCRAFT_M: F64 = np.array([0.0, 0.0, -1.0])
-"""Pilot's head relative to the platform centre (the pose's reference point), aircraft axes (m):
-1 m above it (z down). Equal to :data:`stewart_twin.platform.twin.HEAD_OFFSET_AIRCRAFT_M` (tested;
-not
-imported to keep MuJoCo out of the washout package)."""
-HEAD_OFFSET_AIRCRAFT_M.setflags(write=False)
 
 
 def lever_arm_matrix(head_offset_m: ArrayLike = HEAD_OFFSET_AIRCRAFT_M) -> F64:

@@ -331,7 +331,8 @@ class SafetyLayer:
                 hi_b,
                 may_unstick=self.park.park_requested or self.park.fault,
             )
-            v_pose, legs_des, leg_flags, unstuck = plan.pose_vel, plan.legs, plan.flags, plan.unstuck
+            v_pose, legs_des, leg_flags = plan.pose_vel, plan.legs, plan.flags
+            unstuck = plan.unstuck
             if leg_flags[0] or leg_flags[1] or leg_flags[2]:
                 pose_new = self._pose + v_pose * dt
             legs_des_vel = (legs_des - self._legs) / dt
@@ -397,4 +398,3 @@ class SafetyLayer:
         except Exception:
             v_new = np.zeros(6)
         return LegCommand(self._legs.copy(), v_new.copy(), self._pose.copy())
-

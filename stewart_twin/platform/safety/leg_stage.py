@@ -190,9 +190,7 @@ class LegPlanner:
             v_new, unstuck = self._unstick(x, legs, lo_b, hi_b, lv_prev)
         return LegPlan(v_new, leg_lengths(x + v_new * dt, geom), (f_rod, f_vel, f_acc), unstuck)
 
-    def _unstick(
-        self, x: F64, legs: F64, lo_b: F64, hi_b: F64, lv_prev: F64
-    ) -> tuple[F64, bool]:
+    def _unstick(self, x: F64, legs: F64, lo_b: F64, hi_b: F64, lv_prev: F64) -> tuple[F64, bool]:
         """Pose velocity moving all legs linearly towards neutral, within every bound."""
         dl = self._neutral_legs - legs
         if float(np.abs(dl).max()) <= 1e-9:
