@@ -1,7 +1,7 @@
 """``stewart-twin compare [SCENARIO ...] --out DIR``: every scenario with every washout.
 
-Default scenarios: the four FAA upsets; default washouts: :data:`stewart_twin.loop.
-COMPARE_WASHOUTS` (extend with ``--washouts`` or :func:`stewart_twin.loop.register_washout`).
+Default scenarios: the four FAA upsets; default washouts: :data:`stewart_twin.registry.
+COMPARE_WASHOUTS` (extend with ``--washouts`` or :func:`stewart_twin.registry.register_washout`).
 Each run is written to ``DIR/<scenario>/<washout>/`` as soon as it finishes (atomically, see
 :mod:`stewart_twin.viz.outputs`); at the end ``DIR/report.md``, ``DIR/summary.json`` and
 ``DIR/comparison.png`` (:mod:`stewart_twin.viz.report`). Progress goes to stderr.

@@ -331,8 +331,7 @@ class SafetyLayer:
                 hi_b,
                 may_unstick=self.park.park_requested or self.park.fault,
             )
-            v_pose, legs_des, leg_flags = plan.pose_vel, plan.legs, plan.flags
-            unstuck = plan.unstuck
+            v_pose, legs_des, leg_flags, unstuck = plan
             if leg_flags[0] or leg_flags[1] or leg_flags[2]:
                 pose_new = self._pose + v_pose * dt
             legs_des_vel = (legs_des - self._legs) / dt

@@ -18,6 +18,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -34,7 +36,7 @@ _UNSTICK_LEG_SPEED_MPS = 0.005  # fastest leg of an "unstick" step (gentle: belo
 _PLAN_HEADROOM = 0.995  # the planner keeps 0.5 % below the leg speed and acceleration bounds
 
 
-class LegPlan:
+class LegPlan(NamedTuple):
     """Result of :meth:`LegPlanner.limit`.
 
     Attributes
@@ -49,12 +51,10 @@ class LegPlan:
         The legs were moved straight towards neutral (see :meth:`LegPlanner.limit`).
     """
 
-    __slots__ = ("flags", "legs", "pose_vel", "unstuck")
-
-    def __init__(
-        self, pose_vel: F64, legs: F64, flags: tuple[bool, bool, bool], unstuck: bool = False
-    ) -> None:
-        self.pose_vel, self.legs, self.flags, self.unstuck = pose_vel, legs, flags, unstuck
+    pose_vel: F64
+    legs: F64
+    flags: tuple[bool, bool, bool]
+    unstuck: bool = False
 
 
 class LegPlanner:
