@@ -25,7 +25,7 @@ class SafetyParams:
     leg_acc_max_mps2 : float
         Leg acceleration bound (m/s^2). Below Table 4's heave 8 m/s^2 mapped to a leg (7.2), so
         pure-heave accelerations above about 5.5 m/s^2 are slowed; it keeps the actuators out
-        of their force range (see docs/ for the measurement).
+        of their force range (measurement in docs/safety_limits.md).
     rod_brake_acc_mps2 : float
         Leg deceleration the pose-space braking plans with before an end stop (m/s^2), at most
         ``leg_acc_max_mps2`` (the per-leg backstop brakes at up to ``leg_acc_max_mps2``, so
