@@ -20,14 +20,14 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from stewart_twin.core.atomic import write_atomic
 from stewart_twin.core.errors import UserError
 from stewart_twin.cues import AircraftCues
+from stewart_twin.cues.validation import CueProblem, first_problem
 
 REQUIRED_COLUMNS: tuple[str, ...] = (
     "t_s",
@@ -89,6 +89,7 @@ def read_cues_csv(path: str | Path, *, max_bytes: int = MAX_CSV_BYTES) -> Aircra
             numeric = [i for i, h in enumerate(header) if h != PHASE_COLUMN]
             phase_idx = header.index(PHASE_COLUMN) if PHASE_COLUMN in header else None
             rows: list[list[float]] = []
+            lines: list[int] = []
             phases: list[str] = []
             ncol = len(header)
             for row in reader:
@@ -101,23 +102,13 @@ def read_cues_csv(path: str | Path, *, max_bytes: int = MAX_CSV_BYTES) -> Aircra
                 for i in numeric:
                     cell = row[i].strip()
                     try:
-                        x = float(cell)
+                        vals.append(float(cell))
                     except ValueError:
                         raise UserError(
                             f"{p}: line {line}, column '{header[i]}': {cell!r} is not a number"
                         ) from None
-                    if not math.isfinite(x):
-                        raise UserError(
-                            f"{p}: line {line}, column '{header[i]}': {cell!r} is not finite "
-                            "(NaN and inf are not allowed)"
-                        )
-                    vals.append(x)
-                if rows and vals[0] <= rows[-1][0]:
-                    raise UserError(
-                        f"{p}: line {line}, column 't_s': time {vals[0]!r} is not greater than "
-                        f"the previous {rows[-1][0]!r} (time must be strictly increasing)"
-                    )
                 rows.append(vals)
+                lines.append(line)
                 if phase_idx is not None:
                     phases.append(row[phase_idx].strip())
     except UnicodeDecodeError as exc:
@@ -129,14 +120,40 @@ def read_cues_csv(path: str | Path, *, max_bytes: int = MAX_CSV_BYTES) -> Aircra
     euler = np.column_stack([col[c] for c in EULER_COLUMNS]) if EULER_COLUMNS[0] in col else None
     known = set(REQUIRED_COLUMNS) | set(EULER_COLUMNS)
     extras = {h: np.ascontiguousarray(col[h]) for h in header if h not in known and h in col}
+    f = np.column_stack([col["fx_mps2"], col["fy_mps2"], col["fz_mps2"]])
+    w = np.column_stack([col["p_rad_s"], col["q_rad_s"], col["r_rad_s"]])
+    problem = first_problem(col["t_s"], f, w, euler, bounds=None, extras=extras)
+    if problem is not None:
+        raise UserError(_problem_text(p, problem, lines, col["t_s"]))
     return AircraftCues(
         name=p.stem,
         t_s=np.ascontiguousarray(col["t_s"]),
-        f_mps2=np.column_stack([col["fx_mps2"], col["fy_mps2"], col["fz_mps2"]]),
-        omega_rad_s=np.column_stack([col["p_rad_s"], col["q_rad_s"], col["r_rad_s"]]),
+        f_mps2=f,
+        omega_rad_s=w,
         euler_rad=euler,
         extras=extras,
         phase=tuple(phases) if phase_idx is not None else None,
+    )
+
+
+_COLUMNS = {
+    "t_s": ("t_s",),
+    "f_mps2": REQUIRED_COLUMNS[1:4],
+    "omega_rad_s": REQUIRED_COLUMNS[4:7],
+    "euler_rad": EULER_COLUMNS,
+}
+
+
+def _problem_text(p: Path, problem: CueProblem, lines: list[int], t: np.ndarray) -> str:
+    """A :class:`CueProblem` in the reader's words: file, line, column."""
+    k = problem.index
+    column = _COLUMNS.get(problem.quantity, (problem.quantity,))[problem.axis]
+    where = f"{p}: line {lines[k]}, column '{column}'"
+    if not math.isfinite(problem.value):
+        return f"{where}: {str(problem.value)!r} is not finite (NaN and inf are not allowed)"
+    return (
+        f"{where}: time {float(t[k])!r} is not greater than the previous {float(t[k - 1])!r} "
+        "(time must be strictly increasing)"
     )
 
 
@@ -162,7 +179,7 @@ def _check_header(p: Path, header: list[str]) -> None:
 
 
 def write_cues_csv(cues: AircraftCues, path: str | Path) -> None:
-    """Write cues in the CSV schema, atomically (temporary file, then ``os.replace``).
+    """Write cues in the CSV schema, atomically (:func:`~stewart_twin.core.atomic.write_atomic`).
 
     Column order: the required columns, the Euler angles (if present), the extras in their
     insertion order, then ``phase`` (if present). Floats are written with ``repr`` so that
@@ -173,7 +190,7 @@ def write_cues_csv(cues: AircraftCues, path: str | Path) -> None:
     cues : AircraftCues
         The time series.
     path : str or Path
-        Destination; its directory must exist.
+        Destination (its directory is created if missing).
     """
     p = Path(path)
     for name in cues.extras:
@@ -192,8 +209,12 @@ def write_cues_csv(cues: AircraftCues, path: str | Path) -> None:
     for name, c in zip(header, cols, strict=True):
         if c.shape != (n,):
             raise ValueError(f"column {name} has shape {c.shape}, expected ({n},)")
-        if not np.all(np.isfinite(c)):
-            raise ValueError(f"column {name} has non-finite values")
+    problem = first_problem(
+        cues.t_s, cues.f_mps2, cues.omega_rad_s, cues.euler_rad, bounds=None, extras=cues.extras
+    )
+    if problem is not None:
+        column = _COLUMNS.get(problem.quantity, (problem.quantity,))[problem.axis]
+        raise ValueError(f"column {column} has non-finite values (sample {problem.index})")
     phase = cues.phase
     if phase is not None:
         if len(phase) != n:
@@ -202,18 +223,11 @@ def write_cues_csv(cues: AircraftCues, path: str | Path) -> None:
             raise ValueError("phase labels must not contain commas, quotes or newlines")
         header.append(PHASE_COLUMN)
     table = np.column_stack(cols).tolist()  # Python floats: repr is the exact shortest form
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(",".join(header) + "\n")
-            if phase is None:
-                fh.writelines(",".join(map(repr, row)) + "\n" for row in table)
-            else:
-                fh.writelines(
-                    ",".join(map(repr, row)) + "," + ph + "\n"
-                    for row, ph in zip(table, phase, strict=True)
-                )
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    lines = [",".join(header) + "\n"]
+    if phase is None:
+        lines += [",".join(map(repr, row)) + "\n" for row in table]
+    else:
+        lines += [
+            ",".join(map(repr, row)) + "," + ph + "\n" for row, ph in zip(table, phase, strict=True)
+        ]
+    write_atomic(p, "".join(lines))
