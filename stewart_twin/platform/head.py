@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from stewart_twin.core.constants import HEAD_OFFSET_AIRCRAFT_M
 from stewart_twin.core.frames import GRAVITY_MPS2, body_rate_matrix, euler_to_matrix
-from stewart_twin.washout.platform_model import HEAD_OFFSET_AIRCRAFT_M
 
 F64 = NDArray[np.float64]
 

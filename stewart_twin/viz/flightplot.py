@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stewart_twin.core.atomic import write_atomic  # noqa: E402
-from stewart_twin.core.frames import GRAVITY_MPS2  # noqa: E402
+from stewart_twin.core.frames import FT_TO_M, GRAVITY_MPS2  # noqa: E402
 from stewart_twin.cues import AircraftCues  # noqa: E402
 
 _PHASE_COLOURS = {
@@ -69,7 +69,7 @@ def plot_flight(cues: AircraftCues, path: str | Path, title: str = "") -> None:
         ax.set_ylabel("KCAS")
     if "altitude_m" in cues.extras:
         ax2 = ax.twinx()
-        ax2.plot(t, cues.extras["altitude_m"] / 0.3048, color="C3", label="altitude")
+        ax2.plot(t, cues.extras["altitude_m"] / FT_TO_M, color="C3", label="altitude")
         ax2.set_ylabel("altitude (ft)", color="C3")
     ax.grid(alpha=0.3)
 

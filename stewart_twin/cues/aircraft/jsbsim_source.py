@@ -32,12 +32,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stewart_twin.core.errors import ConvergenceError, SimulationError
-from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.core.frames import FT_TO_M, GRAVITY_MPS2
 
 F64 = NDArray[np.float64]
 
-FT_M: float = 0.3048
-"""Metres per foot."""
+FT_M: float = FT_TO_M
+"""Metres per foot (:data:`stewart_twin.core.frames.FT_TO_M`)."""
 KT_MPS: float = 1852.0 / 3600.0
 """Metres per second per knot."""
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stewart_twin.core.frames import GRAVITY_MPS2
+from stewart_twin.core.frames import FT_TO_M, GRAVITY_MPS2
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.aircraft.pilot import (
     RECOVERED_BANK_DEG,
@@ -15,7 +15,7 @@ from stewart_twin.cues.aircraft.pilot import (
     faa_upset_met,
 )
 
-_FT = 0.3048
+_FT = FT_TO_M
 
 
 @dataclass(frozen=True)
