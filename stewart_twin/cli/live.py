@@ -30,8 +30,8 @@ from types import FrameType
 
 from stewart_twin.cli.run import PHYSICS_ERRORS, _positive, add_common, check_out_dir
 from stewart_twin.live.session import LIVE_WASHOUTS, LiveConfig, LiveResult, run_live
-from stewart_twin.live.stream import RERUN_MODES
 from stewart_twin.platform.safety import SafetyParams
+from stewart_twin.viz.live_stream import RERUN_MODES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -145,7 +145,7 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None) -> LiveRe
         stream = None
         try:
             if args.rerun != "off":
-                from stewart_twin.live.stream import LiveStream
+                from stewart_twin.viz.live_stream import LiveStream
 
                 stream = LiveStream(args.rerun, port=args.rerun_port)
                 if not args.quiet:
