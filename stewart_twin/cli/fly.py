@@ -12,13 +12,12 @@ import math
 from pathlib import Path
 
 from stewart_twin.core.errors import UserError
-from stewart_twin.cues.aircraft.pilot import ENTRY_MODES
-from stewart_twin.cues.csv_source import write_cues_csv
-from stewart_twin.cues.scenario import resolve_scenario, scenario_cues, with_entry_mode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """SCENARIO, --out, --entry, --rate-hz, --no-plot."""
+    from stewart_twin.cues.aircraft.pilot import ENTRY_MODES
+
     parser.add_argument("scenario", help="bundled scenario name, or a .toml / .csv path")
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument(
@@ -35,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Fly (or read) the scenario, write ``cues.csv`` and ``flight.png``, print its numbers."""
+    from stewart_twin.cues.csv_source import write_cues_csv
+    from stewart_twin.cues.scenario import resolve_scenario, scenario_cues, with_entry_mode
+
     scenario = resolve_scenario(args.scenario)
     if args.entry is not None:
         if scenario.source != "jsbsim":

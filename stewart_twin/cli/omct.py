@@ -7,17 +7,6 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from stewart_twin.analysis.omct import (
-    EXCITATIONS,
-    OMCT_FREQUENCIES_RAD_S,
-    WASHOUT_CHOICES,
-    OmctConfig,
-    PipelineChain,
-    run_omct,
-    write_omct_json,
-)
 from stewart_twin.core.errors import UserError
 
 # --- CLI -----------------------------------------------------------------------------------
@@ -25,6 +14,8 @@ from stewart_twin.core.errors import UserError
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``stewart-twin omct``."""
+    from stewart_twin.analysis.omct import EXCITATIONS, WASHOUT_CHOICES
+
     parser.add_argument("--washout", required=True, choices=WASHOUT_CHOICES)
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
@@ -58,6 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _parse_frequencies(text: str | None) -> tuple[float, ...]:
+    from stewart_twin.analysis.omct import OMCT_FREQUENCIES_RAD_S
+
     if text is None:
         return OMCT_FREQUENCIES_RAD_S
     try:
@@ -70,6 +63,8 @@ def _parse_frequencies(text: str | None) -> tuple[float, ...]:
 
 
 def _parse_runs(text: str | None) -> tuple[str, ...]:
+    from stewart_twin.analysis.omct import EXCITATIONS
+
     if text is None:
         return EXCITATIONS
     vals = tuple(x.strip() for x in text.split(",") if x.strip())
@@ -81,6 +76,10 @@ def _parse_runs(text: str | None) -> tuple[str, ...]:
 
 def main(args: argparse.Namespace) -> int:
     """Run the OMCT of one washout and write ``omct.json`` (and ``omct.png``) to ``--out``."""
+    import numpy as np
+
+    from stewart_twin.analysis.omct import OmctConfig, PipelineChain, run_omct, write_omct_json
+
     if args.workers < 1:
         raise UserError(f"--workers must be >= 1, got {args.workers}")
     if args.measure_periods < 1:

@@ -12,11 +12,14 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from stewart_twin import loop as pipeline
 from stewart_twin import registry
 from stewart_twin.core.errors import ConvergenceError, SimulationError, UserError
-from stewart_twin.cues import AircraftCues
+
+if TYPE_CHECKING:  # the loop and the cues are imported when a run starts
+    from stewart_twin import loop as pipeline
+    from stewart_twin.cues import AircraftCues
 
 PHYSICS_ERRORS = (SimulationError, ConvergenceError)
 """Failures of the simulated run itself (not of the input): one line, exit code 1, no output."""
@@ -126,6 +129,7 @@ def run_one(
     progress: pipeline.ProgressFn | None = None,
 ) -> pipeline.RunResult:
     """Run and write one result folder; returns the result."""
+    from stewart_twin import loop as pipeline
     from stewart_twin.viz.outputs import write_run_outputs
 
     result = pipeline.run_closed_loop(cues, washout, progress=progress)

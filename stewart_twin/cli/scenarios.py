@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from stewart_twin.cues.scenario import list_scenarios, load_scenario
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """No options: one line per bundled scenario."""
@@ -16,6 +14,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Print name, upset, source, entry, duration and description of every bundled scenario."""
+    from stewart_twin.cues.scenario import list_scenarios, load_scenario
+
     paths = list_scenarios()
     if args.paths:
         for p in paths:

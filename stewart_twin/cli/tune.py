@@ -5,23 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from stewart_twin.analysis.tuning import (
-    DEFAULT_GAINS_1RAD_S,
-    GAIN_FLOOR_FRACTION,
-    ROD_MARGIN_M,
-    TUNED_BOUNDS,
-    Evaluation,
-    evaluate,
-    load_faa_data,
-    tune,
-)
-from stewart_twin.core.limits import DOF_NAMES
 from stewart_twin.registry import TUNED_PATH
-from stewart_twin.washout.classical import ClassicalParams, direct_gains
+
+if TYPE_CHECKING:
+    from stewart_twin.analysis.tuning import Evaluation
 
 
 # --------------------------------------------------------------------------------------------
@@ -48,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _channel_line(label: str, evs: list[Evaluation]) -> str:
+    import numpy as np
+
     ch = np.mean([e.channel_score for e in evs], axis=0)
     cells = " ".join(f"{c:7.3f}" for c in ch)
     return f"  {label:<10} {np.mean([e.score for e in evs]):7.3f} | {cells}"
@@ -55,7 +46,18 @@ def _channel_line(label: str, evs: list[Evaluation]) -> str:
 
 def main(args: argparse.Namespace) -> int:
     """Run the tuning, write the parameter file, print per-scenario and per-channel results."""
+    from stewart_twin.analysis.tuning import (
+        DEFAULT_GAINS_1RAD_S,
+        GAIN_FLOOR_FRACTION,
+        ROD_MARGIN_M,
+        TUNED_BOUNDS,
+        evaluate,
+        load_faa_data,
+        tune,
+    )
     from stewart_twin.core.errors import UserError
+    from stewart_twin.core.limits import DOF_NAMES
+    from stewart_twin.washout.classical import ClassicalParams, direct_gains
 
     if args.popsize < 1 or args.maxiter < 1 or args.workers < 1:
         raise UserError("--popsize, --maxiter and --workers must be >= 1")

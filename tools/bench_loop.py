@@ -1,0 +1,359 @@
+"""Throughput of the closed loop, each figure beside its physical floor measured in the same run.
+
+Usage::
+
+    python tools/bench_loop.py                      # this tree, every section, the FAA scenarios
+    python tools/bench_loop.py --baseline REV       # also git revision REV, side by side
+    python tools/bench_loop.py --scenarios bank_nose_high --washouts mpc
+
+Sections (each in its own process, so a baseline and this tree alternate under the same load):
+
+a. bare ``mujoco.mj_step`` on ``models/scene.xml`` (one call per 1 ms step, and one
+   ``mj_step(nstep=10)`` per 10 ms tick): the floor of the twin.
+b. the twin alone (:class:`~stewart_twin.platform.twin.StewartTwin`), 100 Hz leg commands
+   precomputed from IK of a multi-axis 0.5 Hz pose motion: ``set_leg_commands`` + ``step(10)``.
+c. bare DAQP ``Model.solve`` inside the MPC (the warm-started active-set iterations only): the
+   floor of the MPC step.
+d. the whole MPC step (reference, QP build, solve, bookkeeping), open loop on a 60 s FAA cue.
+e. closed loop per washout and FAA scenario, the whole run: ``run_closed_loop`` then
+   ``timeseries.csv`` + ``metrics.json``; then again with ``cues.png`` + ``run.rrd``
+   (the one-off import of matplotlib / rerun is reported apart).
+f. ``stewart-twin --help`` wall time (subprocess), beside ``python -c pass``.
+
+Real-time factors are simulated seconds per wall second; the closed loop counts the cue
+record's duration (the park tail is in the wall time, as in ``metrics.json``). The machine is
+shared: every figure is printed with its ratio to the floor measured in the same process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parents[1]
+DT = 0.01
+
+
+# --------------------------------------------------------------------------------------------
+# workers (run inside the tree under test)
+# --------------------------------------------------------------------------------------------
+def _pct(x, qs=(50, 99)) -> list[float]:
+    import numpy as np
+
+    a = np.asarray(x, dtype=float)
+    return [float(v) for v in np.percentile(a, qs)] if a.size else [float("nan")] * len(qs)
+
+
+def sec_mujoco(seconds: float) -> dict:
+    import mujoco
+    import numpy as np
+
+    from stewart_twin.core.resources import MODELS_DIR
+
+    m = mujoco.MjModel.from_xml_path(str(MODELS_DIR / "scene.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
+    n = int(round(seconds / m.opt.timestep))
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step(m, d)
+    loop = time.perf_counter() - t0
+    mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
+    ticks = []
+    t0 = time.perf_counter()
+    for _ in range(n // 10):
+        t1 = time.perf_counter()
+        step(m, d, 10)
+        ticks.append(time.perf_counter() - t1)
+    nstep = time.perf_counter() - t0
+    return {
+        "mj_rtf_loop": seconds / loop,
+        "mj_rtf_nstep": seconds / nstep,
+        "mj_us_per_step": loop / n * 1e6,
+        "mj_tick_us_p50_p99": [v * 1e6 for v in _pct(ticks)],
+        "mj_finite": bool(np.all(np.isfinite(d.qpos))),
+    }
+
+
+def sec_twin(seconds: float) -> dict:
+    import numpy as np
+
+    from stewart_twin.platform.kinematics import leg_lengths, pose_rate_jacobian
+    from stewart_twin.platform.twin import StewartTwin
+
+    tw = StewartTwin()
+    tw.reset()
+    w = 2 * np.pi * 0.5
+    amp = np.array([0.15, 0.1, 0.08, 0.08, 0.08, 0.1])
+    n = int(round(seconds / DT))
+    n_sub = int(round(DT / tw.dt_s))
+    t = np.arange(n) * DT
+    cmds = []
+    for tk in t:
+        pose = amp * np.sin(w * tk)
+        vel = amp * w * np.cos(w * tk)
+        cmds.append((leg_lengths(pose), pose_rate_jacobian(pose) @ vel))
+    ticks = []
+    t0 = time.perf_counter()
+    for legs, vel in cmds:
+        t1 = time.perf_counter()
+        tw.set_leg_commands(legs, vel)
+        tw.step(n_sub)
+        ticks.append(time.perf_counter() - t1)
+    wall = time.perf_counter() - t0
+    r = tw.read()
+    return {
+        "twin_rtf": seconds / wall,
+        "twin_tick_us_p50_p99": [v * 1e6 for v in _pct(ticks)],
+        "twin_final_pose": [float(v) for v in r.pose],
+    }
+
+
+def sec_mpc(seconds: float) -> dict:
+    import daqp
+    import numpy as np
+
+    from stewart_twin.cues import AircraftCues
+    from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
+    from stewart_twin.washout.mpc import MPCWashout
+
+    solve_s: list[float] = []
+
+    class TimedModel(daqp.Model):
+        def solve(self):  # noqa: D102
+            t0 = time.perf_counter()
+            out = super().solve()
+            solve_s.append(time.perf_counter() - t0)
+            return out
+
+    class Shim:
+        Model = TimedModel
+
+    c = scenario_cues(resolve_scenario("bank_nose_high"), DT)
+    n = int(round(seconds / DT))
+    idx = np.minimum(np.arange(n), len(c) - 1)
+    cues = AircraftCues(c.name, np.arange(n) * DT, c.f_mps2[idx], c.omega_rad_s[idx])
+    mpc = MPCWashout(dt_s=DT)
+    mpc.backend._daqp = Shim
+    mpc.backend.reset()
+    mpc.reset(cues.sample(0))
+    solve_s.clear()
+    cpu = []
+    for k in range(n):
+        c0 = time.thread_time()
+        mpc.step(cues.sample(k))
+        cpu.append(time.thread_time() - c0)
+    st = mpc.stats
+    fb = st.fallbacks
+    return {
+        "mpc_step_ms_p50_p99": [v * 1e3 for v in _pct(st.step_times_s)],
+        "mpc_step_cpu_ms_p50_p99": [v * 1e3 for v in _pct(cpu)],
+        "mpc_backend_ms_p50_p99": [v * 1e3 for v in _pct(st.solve_times_s)],
+        "daqp_solve_ms_p50_p99": [v * 1e3 for v in _pct(solve_s)],
+        "mpc_open_loop_fallbacks": int(fb.get("shifted", 0) + fb.get("brake", 0)),
+    }
+
+
+def sec_loop(scenario: str, washout: str, out: Path) -> dict:
+    from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
+    from stewart_twin.loop import run_closed_loop
+    from stewart_twin.viz import outputs
+
+    cues = scenario_cues(resolve_scenario(scenario), dt_s=DT)
+    t0 = time.perf_counter()
+    res = run_closed_loop(cues, washout)
+    t1 = time.perf_counter()
+    outputs.write_run_outputs(res, out / "min", rrd=False, png=False)
+    t2 = time.perf_counter()
+    import matplotlib.pyplot  # noqa: F401 - the one-off import, timed apart
+    import rerun  # noqa: F401
+
+    from stewart_twin.viz import plotting, rrd  # noqa: F401
+
+    t3 = time.perf_counter()
+    outputs.write_run_outputs(res, out / "all", rrd=True, png=True)
+    t4 = time.perf_counter()
+    m = res.metrics
+    dur = float(m["duration_s"])
+    solver = m.get("solver") or {}
+    return {
+        "duration_s": dur,
+        "loop_s": t1 - t0,
+        "outputs_min_s": t2 - t1,
+        "viz_import_s": t3 - t2,
+        "outputs_all_s": t4 - t3,
+        "rtf_min": dur / (t2 - t0),
+        "rtf_all": dur / (t1 - t0 + t4 - t3),
+        "outputs_min_frac": (t2 - t1) / (t2 - t0),
+        "outputs_all_frac": (t4 - t3) / (t1 - t0 + t4 - t3),
+        "score": float(m["score"]),
+        "fallbacks": solver.get("fallbacks"),
+        "step_p99_ms": solver.get("step_p99_ms"),
+        "solve_median_ms": solver.get("median_ms"),
+    }
+
+
+def sec_help(repeat: int) -> dict:
+    env = dict(os.environ)
+
+    def wall(cmd: list[str]) -> float:
+        best = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, env=env, check=True, capture_output=True)
+            best.append(time.perf_counter() - t0)
+        best.sort()
+        return best[len(best) // 2]
+
+    return {
+        "help_s": wall([sys.executable, "-m", "stewart_twin", "--help"]),
+        "python_s": wall([sys.executable, "-c", "pass"]),
+    }
+
+
+def worker(args: argparse.Namespace) -> dict:
+    if args.worker == "micro":
+        out = {}
+        out.update(sec_mujoco(args.bare_s))
+        out.update(sec_twin(args.bare_s))
+        out.update(sec_mpc(args.mpc_s))
+        out.update(sec_help(args.help_repeat))
+        return out
+    with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
+        return sec_loop(args.scenario, args.washout, Path(tmp))
+
+
+# --------------------------------------------------------------------------------------------
+# driver
+# --------------------------------------------------------------------------------------------
+def _run_worker(tree: Path, argv: list[str]) -> dict:
+    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as fh:
+        path = fh.name
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    cmd = [sys.executable, str(Path(__file__).resolve()), *argv, "--json-out", path]
+    subprocess.run(cmd, env=env, check=True)
+    data = json.loads(Path(path).read_text())
+    os.unlink(path)
+    return data
+
+
+def _checkout(rev: str) -> Path:
+    dst = Path(tempfile.mkdtemp(prefix="bench_loop_base_"))
+    archive = subprocess.run(
+        ["git", "-C", str(HERE), "archive", rev, "stewart_twin"], check=True, capture_output=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(dst)], input=archive, check=True)
+    return dst
+
+
+def _fmt_pair(v: list[float], unit: str = "") -> str:
+    return f"{v[0]:.3f} / {v[1]:.3f}{unit}"
+
+
+def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
+    mj = micro["mj_rtf_loop"]
+    rows = [
+        ("bare mj_step loop (1 call / ms), x real time", f"{mj:.1f}"),
+        ("bare mj_step(nstep=10) per tick, x real time", f"{micro['mj_rtf_nstep']:.1f}"),
+        ("bare mj_step, us / step", f"{micro['mj_us_per_step']:.1f}"),
+        (
+            "twin alone, x real time (ratio to bare loop)",
+            f"{micro['twin_rtf']:.1f} ({micro['twin_rtf'] / mj:.2f})",
+        ),
+        ("twin tick p50 / p99, us", _fmt_pair(micro["twin_tick_us_p50_p99"])),
+        ("bare DAQP solve p50 / p99, ms", _fmt_pair(micro["daqp_solve_ms_p50_p99"])),
+        ("MPC backend call p50 / p99, ms", _fmt_pair(micro["mpc_backend_ms_p50_p99"])),
+        (
+            "MPC step p50 / p99, ms (ratio p50 to bare QP)",
+            f"{_fmt_pair(micro['mpc_step_ms_p50_p99'])} "
+            f"({micro['mpc_step_ms_p50_p99'][0] / micro['daqp_solve_ms_p50_p99'][0]:.1f})",
+        ),
+        ("MPC step thread-CPU p50 / p99, ms", _fmt_pair(micro["mpc_step_cpu_ms_p50_p99"])),
+        ("MPC open-loop fallbacks", str(micro["mpc_open_loop_fallbacks"])),
+        (
+            "stewart-twin --help, s (python -c pass)",
+            f"{micro['help_s']:.3f} ({micro['python_s']:.3f})",
+        ),
+    ]
+    for (sc, wo), r in loops.items():
+        rows.append(
+            (
+                f"{wo:9s} {sc:15s} x real time csv+json (ratio to bare) | +png+rrd",
+                f"{r['rtf_min']:.1f} ({r['rtf_min'] / mj:.2f}) | {r['rtf_all']:.1f}",
+            )
+        )
+        rows.append(
+            (
+                f"{wo:9s} {sc:15s} outputs share csv+json | +png+rrd | viz import s",
+                f"{100 * r['outputs_min_frac']:.1f} % | {100 * r['outputs_all_frac']:.1f} % | "
+                f"{r['viz_import_s']:.2f}",
+            )
+        )
+        extra = f"score {r['score']:.12f}"
+        if r.get("fallbacks") is not None:
+            extra += f", fallbacks {r['fallbacks']}, step p99 {r['step_p99_ms']:.3f} ms"
+        rows.append((f"{wo:9s} {sc:15s} result", extra))
+    return rows
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", help="git revision to measure side by side (e.g. HEAD~3)")
+    ap.add_argument("--scenarios", default="nose_low,nose_high,bank_nose_low,bank_nose_high")
+    ap.add_argument("--washouts", default="classical,mpc")
+    ap.add_argument("--bare-s", type=float, default=20.0, help="simulated s of sections a, b")
+    ap.add_argument("--mpc-s", type=float, default=60.0, help="cue seconds of section d")
+    ap.add_argument("--help-repeat", type=int, default=5)
+    ap.add_argument("--no-loop", action="store_true", help="skip section e")
+    ap.add_argument("--json", type=Path, help="write all figures here")
+    ap.add_argument("--worker", help=argparse.SUPPRESS)
+    ap.add_argument("--scenario", help=argparse.SUPPRESS)
+    ap.add_argument("--washout", help=argparse.SUPPRESS)
+    ap.add_argument("--json-out", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        Path(args.json_out).write_text(json.dumps(worker(args)))
+        return 0
+
+    trees = {"this": HERE}
+    if args.baseline:
+        trees = {f"base {args.baseline}": _checkout(args.baseline), "this": HERE}
+    common = ["--bare-s", str(args.bare_s), "--mpc-s", str(args.mpc_s)]
+    common += ["--help-repeat", str(args.help_repeat)]
+    micro = {k: _run_worker(t, ["--worker", "micro", *common]) for k, t in trees.items()}
+    loops: dict[str, dict] = {k: {} for k in trees}
+    if not args.no_loop:
+        for sc in args.scenarios.split(","):
+            for wo in args.washouts.split(","):
+                for k, t in trees.items():
+                    argv = ["--worker", "loop", "--scenario", sc, "--washout", wo]
+                    loops[k][(sc, wo)] = _run_worker(t, argv)
+    tables = {k: _report(k, micro[k], loops[k]) for k in trees}
+    names = list(trees)
+    width = max(len(r[0]) for r in tables[names[-1]])
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
+    print(f"\nload average {load:.1f} on {os.cpu_count()} CPUs")
+    print(f"{'':{width}s}  " + "  ||  ".join(names))
+    for i, (label, _) in enumerate(tables[names[-1]]):
+        print(f"{label:{width}s}  " + "  ||  ".join(tables[k][i][1] for k in names))
+    if args.json:
+        blob = {
+            k: {"micro": micro[k], "loops": {f"{s}/{w}": v for (s, w), v in loops[k].items()}}
+            for k in trees
+        }
+        args.json.write_text(json.dumps(blob, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
