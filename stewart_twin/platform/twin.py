@@ -23,11 +23,13 @@ integrates.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.errors import SimulationError
@@ -219,15 +221,27 @@ class StewartTwin:
             self._dh_v = 3 * sb**2 - 4 * sb + 1
         else:
             self._h_e = self._h_v = self._dh_e = self._dh_v = np.zeros(n_tab)
-        self._tab_pos = np.zeros((n_tab, N_LEGS))
-        self._tab_vel = np.zeros((n_tab, N_LEGS))
+        # The control schedule: one full ``data.ctrl`` row per substep after a command (position
+        # and velocity setpoints from the hand-over/extrapolation table, the force feed-forward
+        # as in force), handed to MuJoCo's rollout so the substeps run without Python.
+        sl = self._ctrl_slice
+        vel_sl = slice(sl.start + 1, sl.stop + 1, sl.step)
+        self._sched = np.zeros((n_tab, m.nu))
+        self._tab_pos = self._sched[:, sl]
+        self._tab_vel = self._sched[:, vel_sl]
         self._k = 0  # substeps since the last command
         self._moving = False  # the setpoint table is not constant
         self._cmd_pos = np.zeros(N_LEGS)
         self._cmd_vel = np.zeros(N_LEGS)
-        self._ctrl_pos_view = self.data.ctrl[self._ctrl_slice]
-        sl = self._ctrl_slice
-        self._ctrl_vel_view = self.data.ctrl[slice(sl.start + 1, sl.stop + 1, sl.step)]
+        self._ctrl_pos_view = self.data.ctrl[sl]
+        self._ctrl_vel_view = self.data.ctrl[vel_sl]
+        self._rollout = rollout.Rollout(nthread=0)
+        self._state_spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self._state0 = np.empty((1, mujoco.mj_stateSize(m, self._state_spec)))
+        self._warm0 = np.empty((1, m.nv))
+        self._rollout_out: dict[int, tuple[F64, F64]] = {}
+        self._platform_xpos = self.data.xpos[self._platform]
+        self._platform_xmat = self.data.xmat[self._platform]
         self._lo = self.leg_range_m[:, 0].copy()
         self._hi = self.leg_range_m[:, 1].copy()
         self._warn_total = 0
@@ -243,8 +257,7 @@ class StewartTwin:
         d.act[self._act_adr] = d.qpos[self._qadr]
         self._cmd_pos[:] = d.ctrl[self._ctrl_pos]
         self._cmd_vel[:] = 0.0
-        self._tab_pos[:] = self._cmd_pos
-        self._tab_vel[:] = 0.0
+        self._sched[:] = d.ctrl
         self._k = 0
         self._moving = False
         self._prev_vel_t = None
@@ -303,6 +316,7 @@ class StewartTwin:
             if np.any(ff < fr[:, 0]) or np.any(ff > fr[:, 1]):
                 raise ValueError(f"set_leg_commands: force_ff_n outside {fr[0]} N: {ff!r}")
             d.ctrl[self._ctrl_ff] = ff
+            self._sched[:, self._ctrl_ff] = ff
         # Setpoints in force now (hand-over start), then the new command.
         e_pos = self._ctrl_pos_view - pos
         e_vel = self._ctrl_vel_view.copy()
@@ -363,49 +377,38 @@ class StewartTwin:
         if n_steps < 1:
             raise ValueError(f"step: n_steps must be >= 1, got {n_steps}")
         m, d = self.model, self.data
-        step = mujoco.mj_step
         # Sensors are evaluated once, by the mj_forward below, not in every substep (~20 % faster;
         # sensors do not feed back into the dynamics).
         m.opt.disableflags |= self._dsbl_sensor
         try:
             if self._moving:
-                # Setpoints from the precomputed hand-over/extrapolation table (see
-                # ``command_blend_s``); past its end, extrapolate ``p + v tau``. MuJoCo clamps the
-                # position control to ctrlrange itself (ctrllimited).
-                vp, vv, tp, tv = (
-                    self._ctrl_pos_view,
-                    self._ctrl_vel_view,
-                    self._tab_pos,
-                    self._tab_vel,
-                )
-                n_tab = len(tp)
-                k = self._k
-                for _ in range(n_steps):
-                    step(m, d)
-                    k += 1
-                    # The setpoint for the new time is set right away, so that mj_forward below
-                    # (and the next substep) see the same actuator forces: the reported
-                    # acceleration is the one the next step integrates.
-                    if k < n_tab:
-                        vp[:] = tp[k]
-                        vv[:] = tv[k]
-                    else:  # no new command for a while: continue linearly from the table's end
-                        np.add(tp[-1], tv[-1] * ((k - n_tab + 1) * self.dt_s), out=vp)
-                        vv[:] = tv[-1]
-                self._k = k
+                # Setpoints from the precomputed hand-over/extrapolation schedule (see
+                # ``command_blend_s``): substep j runs with row k + j, and the row for the new
+                # time is applied at the end so that mj_forward below (and the next substep) see
+                # the same actuator forces. MuJoCo clamps the position control to ctrlrange.
+                k0 = self._k
+                k1 = k0 + n_steps
+                ctrl = self._sched if k1 < len(self._sched) else self._schedule(k0, k1 + 1)
+                if ctrl is not self._sched:
+                    k0, k1 = 0, n_steps
+                base = 0  # rollout restarts the data (warnings included) from its state
+                self._run_schedule(ctrl[k0:k1], n_steps)
+                d.ctrl[:] = ctrl[k1]
+                self._k += n_steps
             else:
-                for _ in range(n_steps):
-                    step(m, d)
+                base = self._warn_total
+                mujoco.mj_step(m, d, n_steps)
         finally:
             m.opt.disableflags &= ~self._dsbl_sensor
         total = self._warnings()
-        if total != self._warn_total:
+        if total != base:
             self._warn_total = total
             counts = d.warning.number
             names = [mujoco.mjtWarning(i).name for i in range(len(counts)) if counts[i]]
             raise SimulationError(f"MuJoCo warning(s) at t = {d.time:.4f} s: {', '.join(names)}")
         if not np.all(np.isfinite(d.qpos)):
             raise SimulationError(f"non-finite state at t = {d.time:.4f} s")
+        self._warn_total = total
         mujoco.mj_forward(m, d)
         r = self.read()
         if r.constraint_violation_m > _CONSTRAINT_FAIL_M:
@@ -418,24 +421,63 @@ class StewartTwin:
     def read(self) -> TwinReading:
         """The current measured state (consistent with ``data.time`` after reset/step)."""
         d = self.data
-        xpos = d.xpos[self._platform]
+        x = self._platform_xpos
         pose = np.empty(6)
-        pose[0] = xpos[0]
-        pose[1] = -xpos[1]
-        pose[2] = self._neutral_z - xpos[2]
-        pose[3:] = matrix_to_euler(self._flip_outer * d.xmat[self._platform].reshape(3, 3))
+        pose[0] = x[0]
+        pose[1] = -x[1]
+        pose[2] = self._neutral_z - x[2]
+        pose[3:] = matrix_to_euler(self._flip_outer * self._platform_xmat.reshape(3, 3))
         sd = d.sensordata
         sx = d.site_xpos
         gap = sx[self._tips] - sx[self._qsites]
         return TwinReading(
             t_s=float(d.time),
-            leg_lengths_m=d.qpos[self._qadr].copy(),
-            leg_vel_mps=d.qvel[self._vadr].copy(),
+            leg_lengths_m=d.qpos[self._qadr],
+            leg_vel_mps=d.qvel[self._vadr],
             pose=pose,
             head_f_mps2=sd[self._accel] * self._flip_diag,
             head_omega_rad_s=sd[self._gyro] * self._flip_diag,
-            actuator_force_n=d.actuator_force[self._act_ids].copy(),
-            constraint_violation_m=float(np.sqrt(np.max(np.einsum("ij,ij->i", gap, gap)))),
+            actuator_force_n=d.actuator_force[self._act_ids],
+            constraint_violation_m=math.sqrt(float(np.max(np.einsum("ij,ij->i", gap, gap)))),
+        )
+
+    def _schedule(self, k0: int, k1: int) -> F64:
+        """Control rows for substeps ``k0 .. k1 - 1`` after the command, past the table's end
+        continued linearly from its last row (no new command for a while)."""
+        n_tab = len(self._sched)
+        out = np.empty((k1 - k0, self._sched.shape[1]))
+        inside = max(min(k1, n_tab) - k0, 0)
+        out[:inside] = self._sched[k0 : k0 + inside]
+        ks = np.arange(k0 + inside, k1)
+        if ks.size:
+            out[inside:] = self._sched[-1]
+            ext = self._ctrl_slice
+            tau = ((ks - n_tab + 1) * self.dt_s)[:, None]
+            out[inside:, ext] = self._tab_pos[-1] + self._tab_vel[-1] * tau
+        return out
+
+    def _run_schedule(self, ctrl: F64, n_steps: int) -> None:
+        """``n_steps`` physics steps with control row ``ctrl[j]`` in step ``j``, in MuJoCo."""
+        m, d = self.model, self.data
+        bufs = self._rollout_out.get(n_steps)
+        if bufs is None:
+            bufs = (
+                np.empty((1, n_steps, self._state0.shape[1])),
+                np.empty((1, n_steps, max(m.nsensordata, 1))),
+            )
+            self._rollout_out[n_steps] = bufs
+        mujoco.mj_getState(m, d, self._state0[0], self._state_spec)
+        self._warm0[0] = d.qacc_warmstart
+        self._rollout.rollout(
+            [m],
+            [d],
+            self._state0,
+            ctrl[None],
+            skip_checks=True,
+            nstep=n_steps,
+            initial_warmstart=self._warm0,
+            state=bufs[0],
+            sensordata=bufs[1],
         )
 
     def _warnings(self) -> int:
