@@ -74,6 +74,8 @@ from stewart_twin.washout.qp import (
     CostWeights,
     QPBackend,
     RodRows,
+    _small_gemm,
+    _small_gemv,
     box_rows,
     condensed_cost,
     constraint_points,
@@ -879,7 +881,7 @@ class MPCWashout:
             np.multiply(r1, cy, out=tr)
             tr += r0
             tr += sy * r2
-            np.matmul(self._a_full[mb:], tr, out=a_t[mb:])
+            _small_gemm(self._a_full[mb:], tr, a_t[mb:])
         res = self.backend.solve(self._h, f, a_qp, bl, bu, lb, ub, a_changed, n_static, a_dyn_t=a_t)
         st.solve_times_s.append(res.solve_time_s)
         st.iterations.append(res.iterations)
@@ -896,7 +898,7 @@ class MPCWashout:
             px, py = plan[0::6].copy(), plan[1::6].copy()
             plan[0::6] = cy * px - sy * py
             plan[1::6] = sy * px + cy * py
-        v = self._a_full @ plan
+        v = _small_gemv(self._a_full, plan)
         viol = max(
             float(np.max(bl - v, initial=0.0)),
             float(np.max(v - bu, initial=0.0)),

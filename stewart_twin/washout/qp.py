@@ -371,6 +371,19 @@ def _small_gemm(a: F64, b: F64, out: F64, chunk: int = 6) -> None:
         np.matmul(a[k:], b, out=out[k:])
 
 
+def _small_gemv(a: F64, x: F64, chunk: int = 64) -> F64:
+    """``a @ x`` in blocks of ``chunk`` rows: one large product would go to multithreaded
+    OpenBLAS (from ``rows * cols`` of about 9000 up), with the stalls of :func:`_small_gemm`."""
+    m, n = a.shape
+    k = m - m % chunk
+    out = np.empty(m)
+    if k:
+        np.matmul(a[:k].reshape(-1, chunk, n), x, out=out[:k].reshape(-1, chunk))
+    if k < m:
+        np.matmul(a[k:], x, out=out[k:])
+    return out
+
+
 class DaqpBackend:
     """DAQP through its native workspace (``daqp.Model``): set up once, then ``update`` + solve.
 
