@@ -564,42 +564,218 @@ class ParkTail:
         }
 
 
-def _park_tail(
-    stage: LegStage, twin: TwinLike, reading: Any, m: int, dt_s: float, cfg: LoopConfig
-) -> ParkTail | None:
-    """Ramp back to park after the cue record; ``None`` if the stage cannot park."""
-    if not stage.can_park:
-        return None
-    stage.begin_park()
-    n_max = int(round(cfg.park_max_s / dt_s))
-    rows: dict[str, list[F64]] = {k: [] for k in ("cmd", "vel", "meas", "f", "pose", "w")}
-    parked = stage.is_parked
-    while not parked and len(rows["cmd"]) < n_max:
-        rows["meas"].append(np.asarray(reading.leg_lengths_m, dtype=float))
-        rows["f"].append(np.asarray(reading.actuator_force_n, dtype=float))
-        rows["pose"].append(np.asarray(reading.pose, dtype=float))
-        rows["w"].append(np.asarray(reading.head_omega_rad_s, dtype=float))
-        legs = stage.step(None)
-        rows["cmd"].append(legs.lengths_m)
-        rows["vel"].append(legs.vel_mps)
-        twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
-        reading = twin.step(m)
+@dataclass(frozen=True)
+class Tick:
+    """What one washout period of the closed loop did (returned by :meth:`ClosedLoop.step`).
+
+    Aircraft axes; ``t_s`` is the instant ``t_k`` of the cue sample. The measured fields are the
+    twin's state at ``t_k``, i.e. *before* this period's command acts (the command is computed
+    from the cue at ``t_k`` and applied over ``[t_k, t_k + dt)``).
+
+    Attributes
+    ----------
+    k : int
+        Period index since :meth:`ClosedLoop.reset` (0-based).
+    t_s : float
+        Cue sample time (s).
+    sim : ndarray (6,)
+        Head IMU at ``t_k``: specific force (m/s^2) then body rate (rad/s).
+    leg_m, pose_m, force_n : ndarray (6,)
+        Measured leg lengths (m), platform pose relative to neutral (m, rad) and actuator
+        forces (N) at ``t_k``.
+    constraint_m : float
+        Closed-chain error at ``t_k`` (m).
+    command : ndarray (6,)
+        The washout's pose command (m, rad); NaN when the washout produced none (exception).
+    limited_pose : ndarray (6,)
+        The pose the leg stage commanded after the safety layer's limits (m, rad).
+    leg_cmd_m, leg_vel_mps : ndarray (6,)
+        Leg set-points sent to the twin for ``[t_k, t_k + dt)``: lengths (m) and rates (m/s);
+        the twin follows ``leg_cmd_m + leg_vel_mps tau``.
+    washout_error : str or None
+        ``repr`` of the exception the washout raised this period, if any.
+    """
+
+    k: int
+    t_s: float
+    sim: F64
+    leg_m: F64
+    pose_m: F64
+    force_n: F64
+    constraint_m: float
+    command: F64
+    limited_pose: F64
+    leg_cmd_m: F64
+    leg_vel_mps: F64
+    washout_error: str | None = None
+
+
+class ClosedLoop:
+    """The closed loop one washout period at a time: cue sample in, :class:`Tick` out.
+
+    Owns the washout, the leg stage (safety layer + IK) and the twin. A batch run
+    (:func:`run_closed_loop`) and a live mode (samples arriving from the network, one per
+    period) drive the same object: ``reset(first)`` once, then ``step(sample)`` every
+    ``dt_s`` seconds, then optionally ``park()`` at the end. ``step`` never lets a washout
+    exception stop the platform: the period runs with no command (the safety layer holds or
+    brakes) and the error is recorded.
+
+    Parameters
+    ----------
+    washout : Washout
+        The motion cueing algorithm; its ``dt_s`` must equal the loop's.
+    config : LoopConfig, optional
+        ``washout_dt_s`` (s, the period), ``settle_s``, ``feed_measurement``, ``park_max_s``.
+    twin : TwinLike, optional
+        Defaults to a fresh :class:`stewart_twin.platform.twin.StewartTwin` (1 ms physics).
+    leg_stage : LegStage, optional
+        Defaults to the safety layer (if installed) + IK, velocities clipped to the twin's
+        slew limit (m/s).
+
+    Raises
+    ------
+    ValueError
+        A washout period that differs from ``config.washout_dt_s`` or is not a whole number of
+        twin steps.
+    """
+
+    def __init__(
+        self,
+        washout: Washout,
+        config: LoopConfig | None = None,
+        twin: TwinLike | None = None,
+        leg_stage: LegStage | None = None,
+    ) -> None:
+        self.config = cfg = config or LoopConfig()
+        self.dt_s = dt = cfg.washout_dt_s
+        if abs(float(washout.dt_s) - dt) > 1e-12:
+            raise ValueError(f"washout dt_s {washout.dt_s} differs from the loop's {dt}")
+        self.washout = washout
+        self.twin = twin if twin is not None else _make_twin()
+        self.twin_dt_s = twin_dt = float(self.twin.dt_s)
+        if leg_stage is None:
+            vmax = float(np.min(getattr(self.twin, "slew_limit_mps", 1.0)))
+            leg_stage = LegStage(dt, use_safety=cfg.use_safety, vel_limit_mps=vmax)
+        self.stage = leg_stage
+        self.substeps = m = int(round(dt / twin_dt))
+        if m < 1 or abs(m * twin_dt - dt) > 1e-9:
+            raise ValueError(
+                f"washout period {dt} s is not a whole number of twin steps {twin_dt} s"
+            )
+        self.reading: Any = None
+        self.k = 0
+        self.measured_state = False
+        self.washout_errors = 0
+        self.first_washout_error: str | None = None
+        self.extra_events: list[tuple[float, str]] = []
+        self._failing = False
+
+    def reset(self, first: CueSample) -> Any:
+        """Park the twin at neutral, let it settle ``settle_s``, reset the leg stage and the
+        washout (adapted to cue sample ``first``); returns the twin reading at t = 0."""
+        twin = self.twin
+        reading = twin.reset()
+        n_settle = int(round(self.config.settle_s / self.twin_dt_s))
+        if n_settle > 0:
+            twin.set_leg_commands(reading.leg_lengths_m, np.zeros(6))
+            reading = twin.step(n_settle)
+        self.stage.reset()
+        self.washout.reset(first)
+        self.reading = reading
+        self.k = 0
+        self.measured_state = False
+        self.washout_errors = 0
+        self.first_washout_error = None
+        self.extra_events = []
+        self._failing = False
+        return reading
+
+    def step(self, sample: CueSample) -> Tick:
+        """One period: sample the twin at ``t_k``, wash out ``sample`` (the aircraft cue at
+        ``t_k``: specific force m/s^2, body rate rad/s), command the legs, run the twin to
+        ``t_k + dt``."""
+        reading = self.reading
+        k = self.k
+        if self.config.feed_measurement and k > 0:
+            self.measured_state = _feed_measurement(self.washout, reading) or self.measured_state
+        error = None
+        try:
+            cmd: PoseCommand | None = self.washout.step(sample)
+        except Exception as exc:  # a failing washout must not stop the platform uncontrolled
+            cmd = None
+            error = repr(exc)
+            self.washout_errors += 1
+            self.first_washout_error = self.first_washout_error or (
+                f"t = {sample.t_s:.3f} s: {error}"
+            )
+            if not self._failing:
+                self.extra_events.append((float(sample.t_s), "washout_exception"))
+            self._failing = True
+        else:
+            self._failing = False
+        command = cmd.pose if cmd is not None else np.full(6, np.nan)  # NaN: no command
+        legs = self.stage.step(cmd)
+        # the twin extrapolates the set-point at the commanded velocity every physics step
+        self.twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
+        self.reading = self.twin.step(self.substeps)
+        self.k = k + 1
+        # copies: a twin or a leg stage may hand out views of buffers it reuses
+        return Tick(
+            k=k,
+            t_s=float(sample.t_s),
+            sim=np.concatenate([reading.head_f_mps2, reading.head_omega_rad_s]),
+            leg_m=np.array(reading.leg_lengths_m, dtype=float),
+            pose_m=np.array(reading.pose, dtype=float),
+            force_n=np.array(reading.actuator_force_n, dtype=float),
+            constraint_m=float(reading.constraint_violation_m),
+            command=np.array(command, dtype=float),
+            limited_pose=np.array(legs.pose if legs.pose is not None else command, dtype=float),
+            leg_cmd_m=np.array(legs.lengths_m, dtype=float),
+            leg_vel_mps=np.array(legs.vel_mps, dtype=float),
+            washout_error=error,
+        )
+
+    def park(self) -> ParkTail | None:
+        """Ramp back to park after the last sample (``None`` if the stage cannot park).
+
+        The washout is not stepped; the twin runs until the safety layer reports
+        ``is_parked`` or ``config.park_max_s`` has passed.
+        """
+        stage, twin = self.stage, self.twin
+        if not stage.can_park:
+            return None
+        stage.begin_park()
+        reading = self.reading
+        n_max = int(round(self.config.park_max_s / self.dt_s))
+        rows: dict[str, list[F64]] = {k: [] for k in ("cmd", "vel", "meas", "f", "pose", "w")}
         parked = stage.is_parked
+        while not parked and len(rows["cmd"]) < n_max:
+            rows["meas"].append(np.asarray(reading.leg_lengths_m, dtype=float))
+            rows["f"].append(np.asarray(reading.actuator_force_n, dtype=float))
+            rows["pose"].append(np.asarray(reading.pose, dtype=float))
+            rows["w"].append(np.asarray(reading.head_omega_rad_s, dtype=float))
+            legs = stage.step(None)
+            rows["cmd"].append(legs.lengths_m)
+            rows["vel"].append(legs.vel_mps)
+            twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
+            reading = twin.step(self.substeps)
+            parked = stage.is_parked
+        self.reading = reading
 
-    def arr(key: str, width: int) -> F64:
-        return np.array(rows[key], dtype=float).reshape(-1, width)
+        def arr(key: str, width: int) -> F64:
+            return np.array(rows[key], dtype=float).reshape(-1, width)
 
-    return ParkTail(
-        steps=len(rows["cmd"]),
-        parked=bool(parked),
-        leg_cmd_m=arr("cmd", 6),
-        leg_vel_mps=arr("vel", 6),
-        leg_m=arr("meas", 6),
-        force_n=arr("f", 6),
-        pose_m=arr("pose", 6),
-        head_omega_rad_s=arr("w", 3),
-        final_pose_m=np.asarray(reading.pose, dtype=float),
-    )
+        return ParkTail(
+            steps=len(rows["cmd"]),
+            parked=bool(parked),
+            leg_cmd_m=arr("cmd", 6),
+            leg_vel_mps=arr("vel", 6),
+            leg_m=arr("meas", 6),
+            force_n=arr("f", 6),
+            pose_m=arr("pose", 6),
+            head_omega_rad_s=arr("w", 3),
+            final_pose_m=np.asarray(reading.pose, dtype=float),
+        )
 
 
 def run_closed_loop(
@@ -613,6 +789,9 @@ def run_closed_loop(
     progress: ProgressFn | None = None,
 ) -> RunResult:
     """Fly ``cues`` through ``washout`` and the MuJoCo twin and score the perceived mismatch.
+
+    A driver over :class:`ClosedLoop` (one :meth:`ClosedLoop.step` per cue sample, then the
+    park tail) and :func:`build_metrics`.
 
     Parameters
     ----------
@@ -649,102 +828,33 @@ def run_closed_loop(
         washout_name = washout_name or washout
         washout = make_washout(washout, cues, dt)
     name = washout_name or type(washout).__name__
-    if abs(float(washout.dt_s) - dt) > 1e-12:
-        raise ValueError(f"washout dt_s {washout.dt_s} differs from the loop's {dt}")
-    twin = twin if twin is not None else _make_twin()
-    twin_dt = float(twin.dt_s)
-    if leg_stage is None:
-        vmax = float(np.min(getattr(twin, "slew_limit_mps", 1.0)))
-        leg_stage = LegStage(dt, use_safety=cfg.use_safety, vel_limit_mps=vmax)
-    stage = leg_stage
-    m = int(round(dt / twin_dt))
-    if m < 1 or abs(m * twin_dt - dt) > 1e-9:
-        raise ValueError(f"washout period {dt} s is not a whole number of twin steps {twin_dt} s")
+    loop = ClosedLoop(washout, cfg, twin=twin, leg_stage=leg_stage)
 
     wall0 = time.perf_counter()
     n = len(cues)
-    aircraft = np.hstack([cues.f_mps2, cues.omega_rad_s])
     ref = perceive(cues.f_mps2, cues.omega_rad_s, dt).all6
-
-    command = np.zeros((n, 6))
-    leg_cmd = np.zeros((n, 6))
-    leg_vel_cmd = np.zeros((n, 6))
-    safe_pose = np.zeros((n, 6))
-    leg_meas = np.zeros((n, 6))
-    sim = np.zeros((n, 6))
-    pose_meas = np.zeros((n, 6))
-    force = np.zeros((n, 6))
-    constraint = np.zeros(n)
-
-    reading = twin.reset()
-    n_settle = int(round(cfg.settle_s / twin_dt))
-    if n_settle > 0:
-        twin.set_leg_commands(reading.leg_lengths_m, np.zeros(6))
-        reading = twin.step(n_settle)
-    stage.reset()
-    washout.reset(cues.sample(0))
-    measured_state = False
-    washout_errors = 0
-    first_washout_error: str | None = None
-    washout_failing = False
-    extra_events: list[tuple[float, str]] = []  # onsets of washout exceptions, saturation
+    loop.reset(cues.sample(0))
+    ticks: list[Tick] = []
     next_report = 0.0
     f_all, w_all, t_all = cues.f_mps2, cues.omega_rad_s, cues.t_s
     for k in range(n):
-        # sample the head at t_k (the state before command k acts)
-        sim[k, :3] = reading.head_f_mps2
-        sim[k, 3:] = reading.head_omega_rad_s
-        leg_meas[k] = reading.leg_lengths_m
-        pose_meas[k] = reading.pose
-        force[k] = reading.actuator_force_n
-        constraint[k] = reading.constraint_violation_m
-        if cfg.feed_measurement and k > 0:
-            measured_state = _feed_measurement(washout, reading) or measured_state
-        try:
-            cmd: PoseCommand | None = washout.step(CueSample(float(t_all[k]), f_all[k], w_all[k]))
-        except Exception as exc:  # a failing washout must not stop the platform uncontrolled
-            cmd = None
-            washout_errors += 1
-            first_washout_error = first_washout_error or f"t = {t_all[k]:.3f} s: {exc!r}"
-            if not washout_failing:
-                extra_events.append((float(t_all[k]), "washout_exception"))
-            washout_failing = True
-        else:
-            washout_failing = False
-        command[k] = cmd.pose if cmd is not None else np.nan  # NaN row: no command
-        legs = stage.step(cmd)
-        leg_cmd[k] = legs.lengths_m
-        safe_pose[k] = legs.pose if legs.pose is not None else command[k]
-        leg_vel_cmd[k] = legs.vel_mps
-        # the twin extrapolates the set-point at the commanded velocity every physics step
-        twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
-        reading = twin.step(m)
+        ticks.append(loop.step(CueSample(float(t_all[k]), f_all[k], w_all[k])))
         if progress is not None and k >= next_report * n:
             progress(k / n)
             next_report += 0.05
-    park = _park_tail(stage, twin, reading, m, dt, cfg) if cfg.park else None
+    park = loop.park() if cfg.park else None
     if progress is not None:
         progress(1.0)
-    # the 1 kHz set-point trace the leg stage asked for: l_k + v_k tau, tau in [0, dt)
-    # (cue record and parking tail: the platform must stay inside its limits in both)
-    taus = np.arange(m) * twin_dt
-    all_cmd, all_vel = leg_cmd, leg_vel_cmd
-    all_meas, all_force = leg_meas, force
-    if park is not None and park.steps:
-        all_cmd = np.vstack([leg_cmd, park.leg_cmd_m])
-        all_vel = np.vstack([leg_vel_cmd, park.leg_vel_mps])
-        all_meas = np.vstack([leg_meas, park.leg_m])
-        all_force = np.vstack([force, park.force_n])
-    leg_cmd_fast = (all_cmd[:, None, :] + taus[None, :, None] * all_vel[:, None, :]).reshape(-1, 6)
 
+    def col(field_name: str) -> F64:
+        return np.array([getattr(t, field_name) for t in ticks], dtype=float).reshape(n, -1)
+
+    command, safe_pose = col("command"), col("limited_pose")
+    leg_cmd, leg_vel_cmd = col("leg_cmd_m"), col("leg_vel_mps")
+    leg_meas, sim, pose_meas, force = col("leg_m"), col("sim"), col("pose_m"), col("force_n")
+    constraint = col("constraint_m").ravel()
     per = perceive(sim[:, :3], sim[:, 3:], dt).all6
-    head_a = np.asarray(getattr(twin, "head_offset_aircraft_m", DEFAULT_HEAD_OFFSET_AIRCRAFT_M))
-    ideal = {
-        "command": _ideal_score(command, ref, dt, head_a),
-        "limited": _ideal_score(safe_pose, ref, dt, head_a),
-    }
-    wall_s = time.perf_counter() - wall0
-    metrics = build_metrics(
+    metrics, saturated = build_metrics(
         scenario=cues.name,
         washout=name,
         dt_s=dt,
@@ -752,44 +862,25 @@ def run_closed_loop(
         reference=ref,
         perceived=per,
         pose_m=pose_meas,
-        leg_cmd_fast=leg_cmd_fast,
-        leg_meas=all_meas,
-        force=all_force,
+        leg_cmd=leg_cmd,
+        leg_vel_cmd=leg_vel_cmd,
+        leg_meas=leg_meas,
+        force=force,
         constraint=constraint,
-        solver=_solver_metrics(washout),
-        safety=stage.counters,
-        wall_s=wall_s,
+        command=command,
+        limited_pose=safe_pose,
+        loop=loop,
+        park=park,
+        wall0=wall0,
         limits=cfg.limits,
     )
-    metrics["safety_steps_active"] = stage.steps_active
-    force_range = getattr(twin, "force_range_n", None)
-    saturated = _saturated(all_force, force_range)
-    metrics["safety"]["actuator_saturation"] = int(np.count_nonzero(saturated))
-    metrics["actuator_force_margin_n"] = _force_margin(all_force, force_range)
-    metrics["park"] = park.summary(dt) if park is not None else None
-    budget = getattr(getattr(washout, "params", None), "time_budget_s", None)
-    metrics["ideal_platform"] = {
-        "score_command": ideal["command"],
-        "score_limited": ideal["limited"],
-        "twin_cost": float(metrics["score"] - ideal["limited"])
-        if ideal["limited"] is not None
-        else None,
-    }
-    if metrics["solver"] is not None:
-        metrics["solver"]["state_source"] = "measured" if measured_state else "own prediction"
-        # a wall-clock budget makes a fallback (and so the run) depend on machine load
-        metrics["solver"]["time_budget_s"] = budget
-        metrics["solver"]["deterministic"] = budget is None
-    if washout_errors:
-        metrics["safety"]["washout_exception"] = washout_errors
-        metrics["washout_first_error"] = first_washout_error
     return RunResult(
         scenario=cues.name,
         washout=name,
         dt_s=dt,
-        twin_dt_s=twin_dt,
+        twin_dt_s=loop.twin_dt_s,
         t_s=np.asarray(cues.t_s, dtype=float),
-        aircraft=aircraft,
+        aircraft=np.hstack([cues.f_mps2, cues.omega_rad_s]),
         reference=ref,
         command=command,
         leg_cmd_m=leg_cmd,
@@ -801,7 +892,9 @@ def run_closed_loop(
         metrics=metrics,
         safety_events=tuple(
             sorted(
-                stage.events + tuple(extra_events) + _saturation_onsets(saturated, dt, t_all[0]),
+                loop.stage.events
+                + tuple(loop.extra_events)
+                + _saturation_onsets(saturated, dt, t_all[0]),
                 key=lambda e: e[0],
             )
         ),
@@ -818,31 +911,58 @@ def build_metrics(
     reference: F64,
     perceived: F64,
     pose_m: F64,
-    leg_cmd_fast: F64,
+    leg_cmd: F64,
+    leg_vel_cmd: F64,
     leg_meas: F64,
     force: F64,
     constraint: F64,
-    solver: dict[str, Any] | None,
-    safety: dict[str, int],
-    wall_s: float,
+    command: F64,
+    limited_pose: F64,
+    loop: ClosedLoop,
+    park: ParkTail | None,
+    wall0: float,
     limits: WorkspaceLimits = TABLE4,
-) -> dict[str, Any]:
-    """The ``metrics.json`` mapping (documented keys; JSON-ready floats, ``None`` = null).
+) -> tuple[dict[str, Any], NDArray[np.bool_]]:
+    """The ``metrics.json`` mapping (documented keys; JSON-ready floats, ``None`` = null), all
+    of it computed here, and the per-sample actuator-saturation mask (cue record + park tail).
+
+    Arrays are the cue record's, sampled at the washout instants (``leg_cmd`` / ``leg_vel_cmd``
+    the leg set-points and rates, m and m/s); ``park`` the tail after it; ``wall0`` the
+    ``perf_counter`` at the start of the run (``wall_s`` ends before the metrics).
 
     ``legs.min_m`` / ``legs.max_m`` are the extremes of commanded and measured leg lengths
     together (the per-source extremes are in ``cmd_min_m`` ... ``measured_max_m``);
-    ``violations_cmd`` counts 1 kHz set-points and ``violations_measured`` washout-rate samples
-    with any leg outside the rod stroke; ``margin_m`` is the smallest distance of a measured leg
-    to a rod limit (negative when violated). ``workspace`` is the peak use of the Table 4 box
-    per axis by the *measured* pose, as a fraction of the limit on the side reached.
+    ``violations_cmd`` counts 1 kHz set-points ``l_k + v_k tau`` and ``violations_measured``
+    washout-rate samples with any leg outside the rod stroke, both over the cue record and the
+    park tail; ``margin_m`` is the smallest distance of a measured leg to a rod limit
+    (negative when violated). ``workspace`` is the peak use of the Table 4 box per axis by the
+    *measured* pose, as a fraction of the limit on the side reached.
     """
+    twin, stage, washout_obj = loop.twin, loop.stage, loop.washout
+    m = loop.substeps
+    # the 1 kHz set-point trace the leg stage asked for: l_k + v_k tau, tau in [0, dt)
+    # (cue record and parking tail: the platform must stay inside its limits in both)
+    taus = np.arange(m) * loop.twin_dt_s
+    all_cmd, all_vel, all_meas, all_force = leg_cmd, leg_vel_cmd, leg_meas, force
+    if park is not None and park.steps:
+        all_cmd = np.vstack([leg_cmd, park.leg_cmd_m])
+        all_vel = np.vstack([leg_vel_cmd, park.leg_vel_mps])
+        all_meas = np.vstack([leg_meas, park.leg_m])
+        all_force = np.vstack([force, park.force_n])
+    leg_cmd_fast = (all_cmd[:, None, :] + taus[None, :, None] * all_vel[:, None, :]).reshape(-1, 6)
+    head_a = np.asarray(getattr(twin, "head_offset_aircraft_m", DEFAULT_HEAD_OFFSET_AIRCRAFT_M))
+    ideal_command = _ideal_score(command, reference, dt_s, head_a)
+    ideal_limited = _ideal_score(limited_pose, reference, dt_s, head_a)
+    wall_s = time.perf_counter() - wall0
+    solver = _solver_metrics(washout_obj)
+
     channels, score = scoring.score_perception(reference, perceived, dt_s, TABLE1)
     lo, hi = kinematics.GEOMETRY.rod_min_m, kinematics.GEOMETRY.rod_max_m
     out_cmd = (leg_cmd_fast < lo) | (leg_cmd_fast > hi)
-    out_meas = (leg_meas < lo) | (leg_meas > hi)
+    out_meas = (all_meas < lo) | (all_meas > hi)
     duration = float(t_s[-1] - t_s[0] + dt_s)
     ws = scoring.workspace_fraction(pose_m, limits.pos_min, limits.pos_max)
-    return {
+    metrics: dict[str, Any] = {
         "scenario": scenario,
         "washout": washout,
         "channels": {k: v.as_dict() for k, v in channels.items()},
@@ -850,24 +970,45 @@ def build_metrics(
         "score_null": scoring.null_score(reference, TABLE1),
         "score_thresholds": scoring.threshold_score(channels, TABLE1),
         "legs": {
-            "min_m": float(min(leg_cmd_fast.min(), leg_meas.min())),
-            "max_m": float(max(leg_cmd_fast.max(), leg_meas.max())),
+            "min_m": float(min(leg_cmd_fast.min(), all_meas.min())),
+            "max_m": float(max(leg_cmd_fast.max(), all_meas.max())),
             "violations_cmd": int(np.count_nonzero(out_cmd.any(axis=1))),
             "violations_measured": int(np.count_nonzero(out_meas.any(axis=1))),
             "cmd_min_m": float(leg_cmd_fast.min()),
             "cmd_max_m": float(leg_cmd_fast.max()),
-            "measured_min_m": float(leg_meas.min()),
-            "measured_max_m": float(leg_meas.max()),
-            "margin_m": float(min(leg_meas.min() - lo, hi - leg_meas.max())),
+            "measured_min_m": float(all_meas.min()),
+            "measured_max_m": float(all_meas.max()),
+            "margin_m": float(min(all_meas.min() - lo, hi - all_meas.max())),
             "rod_min_m": lo,
             "rod_max_m": hi,
         },
         "workspace": {name: float(ws[i]) for i, name in enumerate(DOF_NAMES)},
-        "actuator_force_max_n": float(np.max(np.abs(force))),
+        "actuator_force_max_n": float(np.max(np.abs(all_force))),
         "constraint_violation_max_m": float(np.max(constraint)),
         "solver": solver,
-        "safety": dict(safety),
+        "safety": dict(stage.counters),
         "duration_s": duration,
         "wall_s": float(wall_s),
         "realtime_factor": float(duration / wall_s) if wall_s > 0 else None,
     }
+    metrics["safety_steps_active"] = stage.steps_active
+    force_range = getattr(twin, "force_range_n", None)
+    saturated = _saturated(all_force, force_range)
+    metrics["safety"]["actuator_saturation"] = int(np.count_nonzero(saturated))
+    metrics["actuator_force_margin_n"] = _force_margin(all_force, force_range)
+    metrics["park"] = park.summary(dt_s) if park is not None else None
+    budget = getattr(getattr(washout_obj, "params", None), "time_budget_s", None)
+    metrics["ideal_platform"] = {
+        "score_command": ideal_command,
+        "score_limited": ideal_limited,
+        "twin_cost": float(score - ideal_limited) if ideal_limited is not None else None,
+    }
+    if solver is not None:
+        solver["state_source"] = "measured" if loop.measured_state else "own prediction"
+        # a wall-clock budget makes a fallback (and so the run) depend on machine load
+        solver["time_budget_s"] = budget
+        solver["deterministic"] = budget is None
+    if loop.washout_errors:
+        metrics["safety"]["washout_exception"] = loop.washout_errors
+        metrics["washout_first_error"] = loop.first_washout_error
+    return metrics, saturated
