@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
@@ -564,54 +564,286 @@ class ParkTail:
         }
 
 
-def _park_tail(
-    stage: LegStage,
-    twin: TwinLike,
-    reading: Any,
-    m: int,
-    dt_s: float,
-    cfg: LoopConfig,
-    on_period: Callable[[LegCommand], None] | None = None,
-) -> ParkTail | None:
-    """Ramp back to park after the cue record; ``None`` if the stage cannot park.
+@dataclass(frozen=True)
+class Tick:
+    """What one washout period of the closed loop did (returned by :meth:`ClosedLoop.step`).
 
-    ``on_period(legs)`` is called with each tail period's leg command before the twin steps
-    (the live loop paces and sends there).
+    Aircraft axes; ``t_s`` is the instant ``t_k`` of the cue sample. The measured fields are the
+    twin's state at ``t_k``, i.e. *before* this period's command acts (the command is computed
+    from the cue at ``t_k`` and applied over ``[t_k, t_k + dt)``).
+
+    Attributes
+    ----------
+    k : int
+        Period index since :meth:`ClosedLoop.reset` (0-based).
+    t_s : float
+        Cue sample time (s); on a held period (no sample) ``t_0 + k dt``.
+    sim : ndarray (6,)
+        Head IMU at ``t_k``: specific force (m/s^2) then body rate (rad/s).
+    leg_m, pose_m, force_n : ndarray (6,)
+        Measured leg lengths (m), platform pose relative to neutral (m, rad) and actuator
+        forces (N) at ``t_k``.
+    constraint_m : float
+        Closed-chain error at ``t_k`` (m).
+    command : ndarray (6,)
+        The washout's pose command (m, rad); NaN when the washout produced none (exception or
+        a held period).
+    limited_pose : ndarray (6,)
+        The pose the leg stage commanded after the safety layer's limits (m, rad).
+    leg_cmd_m, leg_vel_mps : ndarray (6,)
+        Leg set-points sent to the twin for ``[t_k, t_k + dt)``: lengths (m) and rates (m/s);
+        the twin follows ``leg_cmd_m + leg_vel_mps tau``.
+    washout_error : str or None
+        ``repr`` of the exception the washout raised this period, if any.
     """
-    if not stage.can_park:
-        return None
-    stage.begin_park()
-    n_max = int(round(cfg.park_max_s / dt_s))
-    rows: dict[str, list[F64]] = {k: [] for k in ("cmd", "vel", "meas", "f", "pose", "w")}
-    parked = stage.is_parked
-    while not parked and len(rows["cmd"]) < n_max:
-        rows["meas"].append(np.asarray(reading.leg_lengths_m, dtype=float))
-        rows["f"].append(np.asarray(reading.actuator_force_n, dtype=float))
-        rows["pose"].append(np.asarray(reading.pose, dtype=float))
-        rows["w"].append(np.asarray(reading.head_omega_rad_s, dtype=float))
-        legs = stage.step(None)
-        rows["cmd"].append(legs.lengths_m)
-        rows["vel"].append(legs.vel_mps)
-        if on_period is not None:
-            on_period(legs)
-        twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
-        reading = twin.step(m)
+
+    k: int
+    t_s: float
+    sim: F64
+    leg_m: F64
+    pose_m: F64
+    force_n: F64
+    constraint_m: float
+    command: F64
+    limited_pose: F64
+    leg_cmd_m: F64
+    leg_vel_mps: F64
+    washout_error: str | None = None
+
+
+LegHook = Callable[[LegCommand], None]
+"""Called with a period's leg command before the twin steps (a live loop paces and sends there)."""
+
+
+class ClosedLoop:
+    """The closed loop one washout period at a time: cue sample in, :class:`Tick` out.
+
+    Owns the washout, the leg stage (safety layer + IK) and the twin. A batch run
+    (:func:`run_closed_loop`) and the live loop (:func:`stewart_twin.live.session.run_live`,
+    samples arriving from the network) drive the same object: ``reset(first)`` once, then
+    ``step(sample)`` every ``dt_s`` seconds, then optionally ``park()`` at the end. ``step``
+    never lets a washout exception stop the platform: the period runs with no command (the
+    safety layer holds or brakes) and the error is recorded.
+
+    Parameters
+    ----------
+    washout : Washout
+        The motion cueing algorithm; its ``dt_s`` must equal the loop's.
+    config : LoopConfig, optional
+        ``washout_dt_s`` (s, the period), ``settle_s``, ``feed_measurement``, ``park_max_s``.
+    twin : TwinLike, optional
+        Defaults to a fresh :class:`stewart_twin.platform.twin.StewartTwin` (1 ms physics).
+    leg_stage : LegStage, optional
+        Defaults to the safety layer (if installed) + IK, velocities clipped to the twin's
+        slew limit (m/s).
+
+    Raises
+    ------
+    ValueError
+        A washout period that differs from ``config.washout_dt_s`` or is not a whole number of
+        twin steps.
+    """
+
+    def __init__(
+        self,
+        washout: Washout,
+        config: LoopConfig | None = None,
+        twin: TwinLike | None = None,
+        leg_stage: LegStage | None = None,
+    ) -> None:
+        self.config = cfg = config or LoopConfig()
+        self.dt_s = dt = cfg.washout_dt_s
+        if abs(float(washout.dt_s) - dt) > 1e-12:
+            raise ValueError(f"washout dt_s {washout.dt_s} differs from the loop's {dt}")
+        self.washout = washout
+        self.twin = twin if twin is not None else _make_twin()
+        self.twin_dt_s = twin_dt = float(self.twin.dt_s)
+        if leg_stage is None:
+            vmax = float(np.min(getattr(self.twin, "slew_limit_mps", 1.0)))
+            leg_stage = LegStage(dt, use_safety=cfg.use_safety, vel_limit_mps=vmax)
+        self.stage = leg_stage
+        self.substeps = m = int(round(dt / twin_dt))
+        if m < 1 or abs(m * twin_dt - dt) > 1e-9:
+            raise ValueError(
+                f"washout period {dt} s is not a whole number of twin steps {twin_dt} s"
+            )
+        self.reading: Any = None
+        self.k = 0
+        self.measured_state = False
+        self.washout_errors = 0
+        self.first_washout_error: str | None = None
+        self.extra_events: list[tuple[float, str]] = []
+        self._failing = False
+        self._t0_s = 0.0
+
+    def reset(self, first: CueSample) -> Any:
+        """Park the twin at neutral, let it settle ``settle_s``, reset the leg stage and the
+        washout (adapted to cue sample ``first``); returns the twin reading at t = 0."""
+        twin = self.twin
+        reading = twin.reset()
+        n_settle = int(round(self.config.settle_s / self.twin_dt_s))
+        if n_settle > 0:
+            twin.set_leg_commands(reading.leg_lengths_m, np.zeros(6))
+            reading = twin.step(n_settle)
+        self.stage.reset()
+        self.washout.reset(first)
+        self.reading = reading
+        self.k = 0
+        self.measured_state = False
+        self.washout_errors = 0
+        self.first_washout_error = None
+        self.extra_events = []
+        self._failing = False
+        self._t0_s = float(first.t_s)
+        return reading
+
+    def step(self, sample: CueSample | None, on_legs: LegHook | None = None) -> Tick:
+        """One period: sample the twin at ``t_k``, wash out ``sample`` (the aircraft cue at
+        ``t_k``: specific force m/s^2, body rate rad/s), command the legs, run the twin to
+        ``t_k + dt``.
+
+        ``sample=None`` holds: the washout is not stepped and the leg stage gets no command, so
+        the safety layer holds its target and washes it back to park (stale live input).
+        ``on_legs(legs)`` runs after the leg command is computed, before the twin steps.
+        """
+        reading = self.reading
+        k = self.k
+        if self.config.feed_measurement and k > 0:
+            self.measured_state = _feed_measurement(self.washout, reading) or self.measured_state
+        error = None
+        cmd: PoseCommand | None = None
+        if sample is not None:
+            try:
+                cmd = self.washout.step(sample)
+            except Exception as exc:  # a failing washout must not stop the platform uncontrolled
+                cmd = None
+                error = repr(exc)
+                self.washout_errors += 1
+                self.first_washout_error = self.first_washout_error or (
+                    f"t = {sample.t_s:.3f} s: {error}"
+                )
+                if not self._failing:
+                    self.extra_events.append((float(sample.t_s), "washout_exception"))
+                self._failing = True
+            else:
+                self._failing = False
+        command = cmd.pose if cmd is not None else np.full(6, np.nan)  # NaN: no command
+        legs = self.stage.step(cmd)
+        if on_legs is not None:
+            on_legs(legs)
+        # the twin extrapolates the set-point at the commanded velocity every physics step
+        self.twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
+        self.reading = self.twin.step(self.substeps)
+        self.k = k + 1
+        # copies: a twin or a leg stage may hand out views of buffers it reuses
+        return Tick(
+            k=k,
+            t_s=float(sample.t_s) if sample is not None else self._t0_s + k * self.dt_s,
+            sim=np.concatenate([reading.head_f_mps2, reading.head_omega_rad_s]),
+            leg_m=np.array(reading.leg_lengths_m, dtype=float),
+            pose_m=np.array(reading.pose, dtype=float),
+            force_n=np.array(reading.actuator_force_n, dtype=float),
+            constraint_m=float(reading.constraint_violation_m),
+            command=np.array(command, dtype=float),
+            limited_pose=np.array(legs.pose if legs.pose is not None else command, dtype=float),
+            leg_cmd_m=np.array(legs.lengths_m, dtype=float),
+            leg_vel_mps=np.array(legs.vel_mps, dtype=float),
+            washout_error=error,
+        )
+
+    def park(self, on_legs: LegHook | None = None) -> ParkTail | None:
+        """Ramp back to park after the last sample (``None`` if the stage cannot park).
+
+        The washout is not stepped; the twin runs until the safety layer reports
+        ``is_parked`` or ``config.park_max_s`` has passed. ``on_legs(legs)`` runs each tail
+        period before the twin steps (the live loop paces and sends there).
+        """
+        stage, twin = self.stage, self.twin
+        if not stage.can_park:
+            return None
+        stage.begin_park()
+        reading = self.reading
+        n_max = int(round(self.config.park_max_s / self.dt_s))
+        rows: dict[str, list[F64]] = {k: [] for k in ("cmd", "vel", "meas", "f", "pose", "w")}
         parked = stage.is_parked
+        while not parked and len(rows["cmd"]) < n_max:
+            rows["meas"].append(np.array(reading.leg_lengths_m, dtype=float))
+            rows["f"].append(np.array(reading.actuator_force_n, dtype=float))
+            rows["pose"].append(np.array(reading.pose, dtype=float))
+            rows["w"].append(np.array(reading.head_omega_rad_s, dtype=float))
+            legs = stage.step(None)
+            rows["cmd"].append(np.array(legs.lengths_m, dtype=float))
+            rows["vel"].append(np.array(legs.vel_mps, dtype=float))
+            if on_legs is not None:
+                on_legs(legs)
+            twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
+            reading = twin.step(self.substeps)
+            parked = stage.is_parked
+        self.reading = reading
 
-    def arr(key: str, width: int) -> F64:
-        return np.array(rows[key], dtype=float).reshape(-1, width)
+        def arr(key: str, width: int) -> F64:
+            return np.array(rows[key], dtype=float).reshape(-1, width)
 
-    return ParkTail(
-        steps=len(rows["cmd"]),
-        parked=bool(parked),
-        leg_cmd_m=arr("cmd", 6),
-        leg_vel_mps=arr("vel", 6),
-        leg_m=arr("meas", 6),
-        force_n=arr("f", 6),
-        pose_m=arr("pose", 6),
-        head_omega_rad_s=arr("w", 3),
-        final_pose_m=np.asarray(reading.pose, dtype=float),
+        return ParkTail(
+            steps=len(rows["cmd"]),
+            parked=bool(parked),
+            leg_cmd_m=arr("cmd", 6),
+            leg_vel_mps=arr("vel", 6),
+            leg_m=arr("meas", 6),
+            force_n=arr("f", 6),
+            pose_m=arr("pose", 6),
+            head_omega_rad_s=arr("w", 3),
+            final_pose_m=np.array(reading.pose, dtype=float),
+        )
+
+
+class TickLog:
+    """The per-period arrays of a run, appended one :class:`Tick` at a time.
+
+    Rows at the washout instants; storage grows by doubling, so an open-ended live run records
+    as cheaply as a batch run of known length.
+
+    Parameters
+    ----------
+    capacity : int
+        Rows allocated up front.
+    """
+
+    COLUMNS: tuple[str, ...] = (
+        "sim",
+        "leg_m",
+        "pose_m",
+        "force_n",
+        "command",
+        "limited_pose",
+        "leg_cmd_m",
+        "leg_vel_mps",
     )
+    """The (N, 6) columns, named like the :class:`Tick` fields; ``constraint_m`` is (N,)."""
+
+    def __init__(self, capacity: int = 1024) -> None:
+        cap = max(int(capacity), 1)
+        self._cols: dict[str, F64] = {name: np.empty((cap, 6)) for name in self.COLUMNS}
+        self._cols["constraint_m"] = np.empty(cap)
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def append(self, tick: Tick) -> None:
+        """Record ``tick`` as the next row."""
+        n, cols = self._n, self._cols
+        if n == len(cols["constraint_m"]):
+            for name, a in cols.items():
+                cols[name] = np.concatenate([a, np.empty_like(a)])
+        for name in self.COLUMNS:
+            cols[name][n] = getattr(tick, name)
+        cols["constraint_m"][n] = tick.constraint_m
+        self._n = n + 1
+
+    def column(self, name: str) -> F64:
+        """A copy of column ``name`` (a :attr:`COLUMNS` entry or ``constraint_m``), N rows."""
+        return self._cols[name][: self._n].copy()
 
 
 def run_closed_loop(
@@ -625,6 +857,9 @@ def run_closed_loop(
     progress: ProgressFn | None = None,
 ) -> RunResult:
     """Fly ``cues`` through ``washout`` and the MuJoCo twin and score the perceived mismatch.
+
+    A driver over :class:`ClosedLoop` (one :meth:`ClosedLoop.step` per cue sample into a
+    :class:`TickLog`, then the park tail) and :func:`assemble_result`.
 
     Parameters
     ----------
@@ -661,266 +896,78 @@ def run_closed_loop(
         washout_name = washout_name or washout
         washout = make_washout(washout, cues, dt)
     name = washout_name or type(washout).__name__
-    stepper = LoopStepper(washout, cfg, twin=twin, leg_stage=leg_stage)
+    loop = ClosedLoop(washout, cfg, twin=twin, leg_stage=leg_stage)
+
     wall0 = time.perf_counter()
     n = len(cues)
-    record = LoopRecord.empty(n)
-    stepper.start(cues.sample(0))
+    loop.reset(cues.sample(0))
+    log = TickLog(n)
     next_report = 0.0
     f_all, w_all, t_all = cues.f_mps2, cues.omega_rad_s, cues.t_s
     for k in range(n):
-        # sample the head at t_k (the state before command k acts)
-        record.record_reading(k, stepper.reading)
-        cmd, legs = stepper.command(CueSample(float(t_all[k]), f_all[k], w_all[k]))
-        record.record_command(k, cmd, legs)
-        stepper.advance(legs)
+        log.append(loop.step(CueSample(float(t_all[k]), f_all[k], w_all[k])))
         if progress is not None and k >= next_report * n:
             progress(k / n)
             next_report += 0.05
-    park = stepper.park_tail() if cfg.park else None
+    park = loop.park() if cfg.park else None
     if progress is not None:
         progress(1.0)
-    return finish_run(
-        stepper,
-        record,
+    return assemble_result(
+        loop,
+        log,
         scenario=cues.name,
         washout_name=name,
         t_s=np.asarray(cues.t_s, dtype=float),
-        aircraft=np.hstack([cues.f_mps2, cues.omega_rad_s]),
+        f_mps2=cues.f_mps2,
+        omega_rad_s=cues.omega_rad_s,
         park=park,
-        wall0_s=wall0,
+        wall0=wall0,
     )
 
 
-class LoopStepper:
-    """One washout period of the closed loop; the batch loop and the live loop share it.
-
-    Per period ``k``: :attr:`reading` is the twin's state at ``t_k`` (before command ``k``
-    acts); :meth:`command` steps the washout with the cue sample (``None``: the washout is not
-    stepped and the leg stage gets no command, so the safety layer holds and washes back to
-    park) and passes its pose command through the leg stage; :meth:`advance` gives the leg
-    command to the twin and steps it one washout period (``m`` physics steps).
-
-    Parameters
-    ----------
-    washout : Washout
-        Stepped at ``config.washout_dt_s``.
-    config : LoopConfig
-    twin : TwinLike, optional
-        Defaults to a fresh :class:`stewart_twin.twin.StewartTwin`.
-    leg_stage : LegStage, optional
-        Defaults to the safety layer (if installed) + IK.
-
-    Raises
-    ------
-    ValueError
-        A washout period that differs from the loop's or is not a whole number of twin steps.
-    """
-
-    def __init__(
-        self,
-        washout: Washout,
-        config: LoopConfig,
-        *,
-        twin: TwinLike | None = None,
-        leg_stage: LegStage | None = None,
-    ) -> None:
-        dt = config.washout_dt_s
-        if abs(float(washout.dt_s) - dt) > 1e-12:
-            raise ValueError(f"washout dt_s {washout.dt_s} differs from the loop's {dt}")
-        self.washout = washout
-        self.config = config
-        self.dt_s = dt
-        self.twin = twin if twin is not None else _make_twin()
-        self.twin_dt_s = float(self.twin.dt_s)
-        if leg_stage is None:
-            vmax = float(np.min(getattr(self.twin, "slew_limit_mps", 1.0)))
-            leg_stage = LegStage(dt, use_safety=config.use_safety, vel_limit_mps=vmax)
-        self.stage = leg_stage
-        m = int(round(dt / self.twin_dt_s))
-        if m < 1 or abs(m * self.twin_dt_s - dt) > 1e-9:
-            raise ValueError(
-                f"washout period {dt} s is not a whole number of twin steps {self.twin_dt_s} s"
-            )
-        self.m = m
-        self.reading: Any = None
-        self.measured_state = False
-        self.washout_errors = 0
-        self.first_washout_error: str | None = None
-        self.extra_events: list[tuple[float, str]] = []  # washout exceptions, saturation
-        self._failing = False
-        self._k = 0
-
-    def start(self, first: CueSample) -> Any:
-        """Reset and settle the parked twin, reset the leg stage, adapt the washout to ``first``."""
-        twin = self.twin
-        reading = twin.reset()
-        n_settle = int(round(self.config.settle_s / self.twin_dt_s))
-        if n_settle > 0:
-            twin.set_leg_commands(reading.leg_lengths_m, np.zeros(6))
-            reading = twin.step(n_settle)
-        self.stage.reset()
-        self.washout.reset(first)
-        self.reading = reading
-        self._k = 0
-        return reading
-
-    def command(self, sample: CueSample | None) -> tuple[PoseCommand | None, LegCommand]:
-        """The washout's pose command for ``sample`` and the leg command it becomes."""
-        if self.config.feed_measurement and self._k > 0:
-            self.measured_state = _feed_measurement(self.washout, self.reading) or (
-                self.measured_state
-            )
-        self._k += 1
-        cmd: PoseCommand | None = None
-        if sample is not None:
-            try:
-                cmd = self.washout.step(sample)
-            except Exception as exc:  # a failing washout must not stop the platform uncontrolled
-                cmd = None
-                self.washout_errors += 1
-                self.first_washout_error = (
-                    self.first_washout_error or f"t = {sample.t_s:.3f} s: {exc!r}"
-                )
-                if not self._failing:
-                    self.extra_events.append((float(sample.t_s), "washout_exception"))
-                self._failing = True
-            else:
-                self._failing = False
-        return cmd, self.stage.step(cmd)
-
-    def advance(self, legs: LegCommand) -> Any:
-        """Command the twin with ``legs`` and step it one washout period; the new reading."""
-        # the twin extrapolates the set-point at the commanded velocity every physics step
-        self.twin.set_leg_commands(legs.lengths_m, legs.vel_mps)
-        self.reading = self.twin.step(self.m)
-        return self.reading
-
-    def park_tail(self, on_period: Callable[[LegCommand], None] | None = None) -> ParkTail | None:
-        """Ramp back to park (:class:`ParkTail`); ``on_period(legs)`` runs before each twin step."""
-        return _park_tail(
-            self.stage, self.twin, self.reading, self.m, self.dt_s, self.config, on_period
-        )
-
-
-@dataclass
-class LoopRecord:
-    """Per-period arrays of a closed-loop run (rows at the washout instants).
-
-    Attributes
-    ----------
-    command : ndarray (N, 6)
-        Washout pose command (NaN row: none).
-    leg_cmd_m, leg_vel_mps : ndarray (N, 6)
-        Leg command lengths and velocities.
-    limited_pose : ndarray (N, 6)
-        Pose after the safety layer.
-    leg_m, sim, pose_m, force_n : ndarray (N, 6)
-        Twin readings at ``t_k``: measured legs, head IMU (f, omega), pose, actuator forces.
-    constraint_m : ndarray (N,)
-        Closed-chain constraint violation at ``t_k``.
-    """
-
-    command: F64
-    leg_cmd_m: F64
-    leg_vel_mps: F64
-    limited_pose: F64
-    leg_m: F64
-    sim: F64
-    pose_m: F64
-    force_n: F64
-    constraint_m: F64
-
-    @classmethod
-    def empty(cls, n: int) -> LoopRecord:
-        """Zeros for ``n`` periods."""
-        z = [np.zeros((n, 6)) for _ in range(8)]
-        return cls(*z, constraint_m=np.zeros(n))
-
-    def __len__(self) -> int:
-        return int(self.constraint_m.shape[0])
-
-    def resized(self, n: int) -> LoopRecord:
-        """A copy with ``n`` rows (truncated, or zero-padded at the end)."""
-        out = LoopRecord.empty(n)
-        k = min(n, len(self))
-        for f in fields(self):
-            getattr(out, f.name)[:k] = getattr(self, f.name)[:k]
-        return out
-
-    def record_reading(self, k: int, reading: Any) -> None:
-        """Row ``k`` of the twin's readings."""
-        self.sim[k, :3] = reading.head_f_mps2
-        self.sim[k, 3:] = reading.head_omega_rad_s
-        self.leg_m[k] = reading.leg_lengths_m
-        self.pose_m[k] = reading.pose
-        self.force_n[k] = reading.actuator_force_n
-        self.constraint_m[k] = reading.constraint_violation_m
-
-    def record_command(self, k: int, cmd: PoseCommand | None, legs: LegCommand) -> None:
-        """Row ``k`` of the washout command and the leg command."""
-        self.command[k] = cmd.pose if cmd is not None else np.nan  # NaN row: no command
-        self.leg_cmd_m[k] = legs.lengths_m
-        self.limited_pose[k] = legs.pose if legs.pose is not None else self.command[k]
-        self.leg_vel_mps[k] = legs.vel_mps
-
-
-def finish_run(
-    stepper: LoopStepper,
-    record: LoopRecord,
+def assemble_result(
+    loop: ClosedLoop,
+    log: TickLog,
     *,
     scenario: str,
     washout_name: str,
     t_s: F64,
-    aircraft: F64,
+    f_mps2: F64,
+    omega_rad_s: F64,
     park: ParkTail | None,
-    wall0_s: float,
+    wall0: float,
 ) -> RunResult:
     """Perceive, score and assemble the :class:`RunResult` of a recorded run.
 
     Parameters
     ----------
-    stepper : LoopStepper
-        The stepper that ran (stage, twin, washout, error bookkeeping).
-    record : LoopRecord
-        Its per-period arrays (N rows, N >= 2).
+    loop : ClosedLoop
+        The loop that ran (stage, twin, washout, error bookkeeping).
+    log : TickLog
+        Its per-period rows (N >= 2).
     scenario, washout_name : str
         Names for the metrics.
     t_s : ndarray (N,)
         Sample times (s), uniform at the washout period.
-    aircraft : ndarray (N, 6)
-        Cue the washout got at each period: specific force (m/s^2) and body rates (rad/s).
+    f_mps2, omega_rad_s : ndarray (N, 3)
+        The aircraft cue of each period: specific force (m/s^2) and body rate (rad/s).
     park : ParkTail or None
-        The end-of-run tail, if any.
-    wall0_s : float
-        ``time.perf_counter()`` at the start (for ``wall_s``).
+        The tail after the last period, if any.
+    wall0 : float
+        ``time.perf_counter()`` at the start of the run (for ``wall_s``).
     """
-    cfg, dt, stage, twin = stepper.config, stepper.dt_s, stepper.stage, stepper.twin
-    washout, m, twin_dt = stepper.washout, stepper.m, stepper.twin_dt_s
-    command, leg_cmd, leg_vel_cmd = record.command, record.leg_cmd_m, record.leg_vel_mps
-    safe_pose, leg_meas, sim = record.limited_pose, record.leg_m, record.sim
-    pose_meas, force, constraint = record.pose_m, record.force_n, record.constraint_m
-    ref = perceive(aircraft[:, :3], aircraft[:, 3:], dt).all6
-    # the 1 kHz set-point trace the leg stage asked for: l_k + v_k tau, tau in [0, dt)
-    # (cue record and parking tail: the platform must stay inside its limits in both)
-    taus = np.arange(m) * twin_dt
-    all_cmd, all_vel = leg_cmd, leg_vel_cmd
-    all_meas, all_force = leg_meas, force
-    if park is not None and park.steps:
-        all_cmd = np.vstack([leg_cmd, park.leg_cmd_m])
-        all_vel = np.vstack([leg_vel_cmd, park.leg_vel_mps])
-        all_meas = np.vstack([leg_meas, park.leg_m])
-        all_force = np.vstack([force, park.force_n])
-    leg_cmd_fast = (all_cmd[:, None, :] + taus[None, :, None] * all_vel[:, None, :]).reshape(-1, 6)
-
+    dt = loop.dt_s
+    ref = perceive(f_mps2, omega_rad_s, dt).all6
+    command, safe_pose = log.column("command"), log.column("limited_pose")
+    sim = log.column("sim")
+    leg_cmd, leg_meas, pose_meas = (
+        log.column("leg_cmd_m"),
+        log.column("leg_m"),
+        log.column("pose_m"),
+    )
+    force = log.column("force_n")
     per = perceive(sim[:, :3], sim[:, 3:], dt).all6
-    head_a = np.asarray(getattr(twin, "head_offset_aircraft_m", DEFAULT_HEAD_OFFSET_AIRCRAFT_M))
-    ideal = {
-        "command": _ideal_score(command, ref, dt, head_a),
-        "limited": _ideal_score(safe_pose, ref, dt, head_a),
-    }
-    wall_s = time.perf_counter() - wall0_s
-    metrics = build_metrics(
+    metrics, saturated = build_metrics(
         scenario=scenario,
         washout=washout_name,
         dt_s=dt,
@@ -928,46 +975,25 @@ def finish_run(
         reference=ref,
         perceived=per,
         pose_m=pose_meas,
-        leg_cmd_fast=leg_cmd_fast,
-        leg_meas=all_meas,
-        force=all_force,
-        constraint=constraint,
-        solver=_solver_metrics(washout),
-        safety=stage.counters,
-        wall_s=wall_s,
-        limits=cfg.limits,
+        leg_cmd=leg_cmd,
+        leg_vel_cmd=log.column("leg_vel_mps"),
+        leg_meas=leg_meas,
+        force=force,
+        constraint=log.column("constraint_m"),
+        command=command,
+        limited_pose=safe_pose,
+        loop=loop,
+        park=park,
+        wall0=wall0,
+        limits=loop.config.limits,
     )
-    metrics["safety_steps_active"] = stage.steps_active
-    force_range = getattr(twin, "force_range_n", None)
-    saturated = _saturated(all_force, force_range)
-    metrics["safety"]["actuator_saturation"] = int(np.count_nonzero(saturated))
-    metrics["actuator_force_margin_n"] = _force_margin(all_force, force_range)
-    metrics["park"] = park.summary(dt) if park is not None else None
-    budget = getattr(getattr(washout, "params", None), "time_budget_s", None)
-    metrics["ideal_platform"] = {
-        "score_command": ideal["command"],
-        "score_limited": ideal["limited"],
-        "twin_cost": float(metrics["score"] - ideal["limited"])
-        if ideal["limited"] is not None
-        else None,
-    }
-    if metrics["solver"] is not None:
-        metrics["solver"]["state_source"] = (
-            "measured" if stepper.measured_state else ("own prediction")
-        )
-        # a wall-clock budget makes a fallback (and so the run) depend on machine load
-        metrics["solver"]["time_budget_s"] = budget
-        metrics["solver"]["deterministic"] = budget is None
-    if stepper.washout_errors:
-        metrics["safety"]["washout_exception"] = stepper.washout_errors
-        metrics["washout_first_error"] = stepper.first_washout_error
     return RunResult(
         scenario=scenario,
         washout=washout_name,
         dt_s=dt,
-        twin_dt_s=twin_dt,
+        twin_dt_s=loop.twin_dt_s,
         t_s=t_s,
-        aircraft=aircraft,
+        aircraft=np.hstack([f_mps2, omega_rad_s]),
         reference=ref,
         command=command,
         leg_cmd_m=leg_cmd,
@@ -979,8 +1005,8 @@ def finish_run(
         metrics=metrics,
         safety_events=tuple(
             sorted(
-                stage.events
-                + tuple(stepper.extra_events)
+                loop.stage.events
+                + tuple(loop.extra_events)
                 + _saturation_onsets(saturated, dt, t_s[0]),
                 key=lambda e: e[0],
             )
@@ -998,31 +1024,58 @@ def build_metrics(
     reference: F64,
     perceived: F64,
     pose_m: F64,
-    leg_cmd_fast: F64,
+    leg_cmd: F64,
+    leg_vel_cmd: F64,
     leg_meas: F64,
     force: F64,
     constraint: F64,
-    solver: dict[str, Any] | None,
-    safety: dict[str, int],
-    wall_s: float,
+    command: F64,
+    limited_pose: F64,
+    loop: ClosedLoop,
+    park: ParkTail | None,
+    wall0: float,
     limits: WorkspaceLimits = TABLE4,
-) -> dict[str, Any]:
-    """The ``metrics.json`` mapping (documented keys; JSON-ready floats, ``None`` = null).
+) -> tuple[dict[str, Any], NDArray[np.bool_]]:
+    """The ``metrics.json`` mapping (documented keys; JSON-ready floats, ``None`` = null), all
+    of it computed here, and the per-sample actuator-saturation mask (cue record + park tail).
+
+    Arrays are the cue record's, sampled at the washout instants (``leg_cmd`` / ``leg_vel_cmd``
+    the leg set-points and rates, m and m/s); ``park`` the tail after it; ``wall0`` the
+    ``perf_counter`` at the start of the run (``wall_s`` ends before the metrics).
 
     ``legs.min_m`` / ``legs.max_m`` are the extremes of commanded and measured leg lengths
     together (the per-source extremes are in ``cmd_min_m`` ... ``measured_max_m``);
-    ``violations_cmd`` counts 1 kHz set-points and ``violations_measured`` washout-rate samples
-    with any leg outside the rod stroke; ``margin_m`` is the smallest distance of a measured leg
-    to a rod limit (negative when violated). ``workspace`` is the peak use of the Table 4 box
-    per axis by the *measured* pose, as a fraction of the limit on the side reached.
+    ``violations_cmd`` counts 1 kHz set-points ``l_k + v_k tau`` and ``violations_measured``
+    washout-rate samples with any leg outside the rod stroke, both over the cue record and the
+    park tail; ``margin_m`` is the smallest distance of a measured leg to a rod limit
+    (negative when violated). ``workspace`` is the peak use of the Table 4 box per axis by the
+    *measured* pose, as a fraction of the limit on the side reached.
     """
+    twin, stage, washout_obj = loop.twin, loop.stage, loop.washout
+    m = loop.substeps
+    # the 1 kHz set-point trace the leg stage asked for: l_k + v_k tau, tau in [0, dt)
+    # (cue record and parking tail: the platform must stay inside its limits in both)
+    taus = np.arange(m) * loop.twin_dt_s
+    all_cmd, all_vel, all_meas, all_force = leg_cmd, leg_vel_cmd, leg_meas, force
+    if park is not None and park.steps:
+        all_cmd = np.vstack([leg_cmd, park.leg_cmd_m])
+        all_vel = np.vstack([leg_vel_cmd, park.leg_vel_mps])
+        all_meas = np.vstack([leg_meas, park.leg_m])
+        all_force = np.vstack([force, park.force_n])
+    leg_cmd_fast = (all_cmd[:, None, :] + taus[None, :, None] * all_vel[:, None, :]).reshape(-1, 6)
+    head_a = np.asarray(getattr(twin, "head_offset_aircraft_m", DEFAULT_HEAD_OFFSET_AIRCRAFT_M))
+    ideal_command = _ideal_score(command, reference, dt_s, head_a)
+    ideal_limited = _ideal_score(limited_pose, reference, dt_s, head_a)
+    wall_s = time.perf_counter() - wall0
+    solver = _solver_metrics(washout_obj)
+
     channels, score = scoring.score_perception(reference, perceived, dt_s, TABLE1)
     lo, hi = kinematics.GEOMETRY.rod_min_m, kinematics.GEOMETRY.rod_max_m
     out_cmd = (leg_cmd_fast < lo) | (leg_cmd_fast > hi)
-    out_meas = (leg_meas < lo) | (leg_meas > hi)
+    out_meas = (all_meas < lo) | (all_meas > hi)
     duration = float(t_s[-1] - t_s[0] + dt_s)
     ws = scoring.workspace_fraction(pose_m, limits.pos_min, limits.pos_max)
-    return {
+    metrics: dict[str, Any] = {
         "scenario": scenario,
         "washout": washout,
         "channels": {k: v.as_dict() for k, v in channels.items()},
@@ -1030,24 +1083,45 @@ def build_metrics(
         "score_null": scoring.null_score(reference, TABLE1),
         "score_thresholds": scoring.threshold_score(channels, TABLE1),
         "legs": {
-            "min_m": float(min(leg_cmd_fast.min(), leg_meas.min())),
-            "max_m": float(max(leg_cmd_fast.max(), leg_meas.max())),
+            "min_m": float(min(leg_cmd_fast.min(), all_meas.min())),
+            "max_m": float(max(leg_cmd_fast.max(), all_meas.max())),
             "violations_cmd": int(np.count_nonzero(out_cmd.any(axis=1))),
             "violations_measured": int(np.count_nonzero(out_meas.any(axis=1))),
             "cmd_min_m": float(leg_cmd_fast.min()),
             "cmd_max_m": float(leg_cmd_fast.max()),
-            "measured_min_m": float(leg_meas.min()),
-            "measured_max_m": float(leg_meas.max()),
-            "margin_m": float(min(leg_meas.min() - lo, hi - leg_meas.max())),
+            "measured_min_m": float(all_meas.min()),
+            "measured_max_m": float(all_meas.max()),
+            "margin_m": float(min(all_meas.min() - lo, hi - all_meas.max())),
             "rod_min_m": lo,
             "rod_max_m": hi,
         },
         "workspace": {name: float(ws[i]) for i, name in enumerate(DOF_NAMES)},
-        "actuator_force_max_n": float(np.max(np.abs(force))),
+        "actuator_force_max_n": float(np.max(np.abs(all_force))),
         "constraint_violation_max_m": float(np.max(constraint)),
         "solver": solver,
-        "safety": dict(safety),
+        "safety": dict(stage.counters),
         "duration_s": duration,
         "wall_s": float(wall_s),
         "realtime_factor": float(duration / wall_s) if wall_s > 0 else None,
     }
+    metrics["safety_steps_active"] = stage.steps_active
+    force_range = getattr(twin, "force_range_n", None)
+    saturated = _saturated(all_force, force_range)
+    metrics["safety"]["actuator_saturation"] = int(np.count_nonzero(saturated))
+    metrics["actuator_force_margin_n"] = _force_margin(all_force, force_range)
+    metrics["park"] = park.summary(dt_s) if park is not None else None
+    budget = getattr(getattr(washout_obj, "params", None), "time_budget_s", None)
+    metrics["ideal_platform"] = {
+        "score_command": ideal_command,
+        "score_limited": ideal_limited,
+        "twin_cost": float(score - ideal_limited) if ideal_limited is not None else None,
+    }
+    if solver is not None:
+        solver["state_source"] = "measured" if loop.measured_state else "own prediction"
+        # a wall-clock budget makes a fallback (and so the run) depend on machine load
+        solver["time_budget_s"] = budget
+        solver["deterministic"] = budget is None
+    if loop.washout_errors:
+        metrics["safety"]["washout_exception"] = loop.washout_errors
+        metrics["washout_first_error"] = loop.first_washout_error
+    return metrics, saturated
