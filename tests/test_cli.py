@@ -230,3 +230,32 @@ def test_a_diverging_run_is_reported_and_the_others_kept(
     assert summary["failed"][0]["washout"] == "mpc"
     assert not (out / "pulse" / "mpc").exists()
     assert "## Failed runs" in (out / "report.md").read_text()
+
+
+def _blas_threads() -> dict[str, int]:
+    from threadpoolctl import threadpool_info
+
+    return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+
+def test_every_command_runs_with_one_blas_thread_in_every_blas_library(monkeypatch) -> None:
+    import types
+
+    import scipy.linalg  # noqa: F401 - SciPy's BLAS loaded, so both libraries are seen
+    from threadpoolctl import threadpool_limits
+
+    from stewart_twin import cli
+
+    seen: list[dict[str, int]] = []
+    fake = types.ModuleType("fake_blas_command")
+    fake.add_arguments = lambda parser: None  # type: ignore[attr-defined]
+    fake.main = lambda args: seen.append(_blas_threads()) or 0  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "fake_blas_command", fake)
+    monkeypatch.setitem(cli.COMMANDS, "fake-blas", ("fake_blas_command", "test command"))
+    with threadpool_limits(limits=2, user_api="blas"):  # more than one, whatever the machine
+        before = _blas_threads()
+        assert len(before) >= 2 and set(before.values()) == {2}  # NumPy's and SciPy's
+        assert main(["fake-blas"]) == 0
+        assert _blas_threads() == before  # restored after the command
+    assert len(seen) == 1
+    assert set(seen[0]) == set(before) and set(seen[0].values()) == {1}

@@ -1,7 +1,8 @@
 """Command-line entry point ``stewart-twin``.
 
 Each subcommand is one module of this package providing ``add_arguments(parser)`` and
-``main(args) -> int``; a command imports what it needs when it runs. User errors
+``main(args) -> int``; a command imports what it needs when it runs, with BLAS on one thread
+(:func:`~stewart_twin.core.threads.single_threaded_blas`). User errors
 (:class:`~stewart_twin.core.errors.UserError`) become one line
 on stderr and exit code 2, never a traceback.
 """
@@ -14,6 +15,7 @@ import sys
 from collections.abc import Sequence
 
 from stewart_twin.core.errors import UserError
+from stewart_twin.core.threads import single_threaded_blas
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -63,7 +65,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = _command_of(argv)
     args = build_parser(only=command or "").parse_args(argv)
     try:
-        return int(args._main(args) or 0)
+        with single_threaded_blas():
+            return int(args._main(args) or 0)
     except UserError as exc:
         print(f"stewart-twin {args.command}: error: {exc}", file=sys.stderr)
         return 2

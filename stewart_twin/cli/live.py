@@ -11,8 +11,8 @@ safety layer (in real time, at least the safety layer's park ramp), then ``times
 ``metrics.json`` (with ``live``), ``run.rrd`` and ``cues.png`` are written atomically, as by
 ``stewart-twin run``.
 
-BLAS runs on one thread (``threadpoolctl``): the loop's matrices are small, and a multi-threaded
-BLAS competing for the cores makes ticks late (the measurement is in the README).
+BLAS runs on one thread (:func:`stewart_twin.core.threads.single_threaded_blas`): the loop's
+matrices are small, and a multi-threaded BLAS competing for the cores makes ticks late.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from pathlib import Path
 from types import FrameType
 
 from stewart_twin.cli.run import PHYSICS_ERRORS, _positive, add_common, check_out_dir
+from stewart_twin.core.threads import single_threaded_blas
 from stewart_twin.live.session import LIVE_WASHOUTS, LiveConfig, LiveResult, run_live
 from stewart_twin.live.stream import RERUN_MODES
 from stewart_twin.platform.safety import SafetyParams
@@ -109,15 +110,6 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
             signal.signal(s, h)
 
 
-@contextmanager
-def _single_threaded_blas() -> Iterator[None]:
-    """One BLAS thread for the real-time loop (see the module docstring)."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
-        yield
-
-
 def run(args: argparse.Namespace, stop: threading.Event | None = None) -> LiveResult:
     """Run ``live`` with parsed ``args`` and write the outputs; returns the result."""
     from stewart_twin.live.receiver import Receiver
@@ -138,7 +130,7 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None) -> LiveRe
     stop = stop if stop is not None else threading.Event()
     with (
         _stop_on_signals(stop),
-        _single_threaded_blas(),
+        single_threaded_blas(),
         Receiver(args.listen) as receiver,
     ):
         sender = LegSender(args.send, fmt) if args.send else None
