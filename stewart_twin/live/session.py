@@ -6,9 +6,10 @@ One tick per washout period (100 Hz), scheduled on ``time.perf_counter()``:
    wins, and hold it on the washout grid (zero-order hold: sample ``k`` at ``t = k dt`` is the
    newest cue at that tick; the washout always sees uniform time, whatever the source's);
 2. one closed-loop period through the *same* stepper as the batch loop
-   (:class:`stewart_twin.loop.LoopStepper`: washout, leg stage with the safety layer, the
+   (:meth:`stewart_twin.loop.ClosedLoop.step`: washout, leg stage with the safety layer, the
    MuJoCo twin at 1 kHz), the leg command going out (:class:`~stewart_twin.live.sender.LegSender`)
-   before the twin steps.
+   from its ``on_legs`` hook, before the twin steps; the tick goes into a
+   :class:`~stewart_twin.loop.TickLog`.
 
 Input faults. The first valid packet starts the run (``t = 0``). While packets are fresher than
 ``stale_s`` the newest one is held; beyond that the input is *stale*: the washout is not stepped
@@ -20,7 +21,7 @@ receiver. Malformed packets are counted and ignored.
 
 Stop (``duration_s``, or the ``stop`` event set by SIGINT / SIGTERM in the CLI): the safety
 layer parks the platform (the batch loop's park tail, paced to the clock and sent), then the
-result is assembled exactly like a batch run (:func:`stewart_twin.loop.finish_run`), with
+result is assembled exactly like a batch run (:func:`stewart_twin.loop.assemble_result`), with
 ``metrics["live"]`` (:func:`live_metrics`).
 
 Timing figures (all in ms in the metrics):
@@ -54,13 +55,13 @@ from stewart_twin.cues import AircraftCues, CueSample
 from stewart_twin.live.receiver import Received, Receiver
 from stewart_twin.live.sender import FLAG_ENGAGED, FLAG_PARKING, LegSender
 from stewart_twin.loop import (
+    ClosedLoop,
     LegCommand,
     LegStage,
     LoopConfig,
-    LoopRecord,
-    LoopStepper,
     RunResult,
-    finish_run,
+    TickLog,
+    assemble_result,
 )
 from stewart_twin.platform.safety import SafetyLayer, SafetyParams
 from stewart_twin.registry import DEFAULT_WASHOUT_DT_S, make_washout
@@ -258,6 +259,25 @@ TickHook = Callable[[int, float, Any, LegCommand, F64, int], None]
 """``hook(k, t_s, reading, legs, cue(6,), state)`` after each tick (e.g. live rerun)."""
 
 
+class _Outbox:
+    """The loop's ``on_legs`` hook: time-stamps a tick's leg command and sends it."""
+
+    def __init__(self, sender: LegSender | None) -> None:
+        self.sender = sender
+        self.t_s = 0.0
+        self.flags = 0
+        self.legs = LegCommand(np.zeros(6), np.zeros(6))  # the last one sent
+        self.perf_s = 0.0  # perf_counter when the leg command was ready
+        self.wall_ns = 0  # time_ns then
+
+    def __call__(self, legs: LegCommand) -> None:
+        self.perf_s = time.perf_counter()
+        self.wall_ns = time.time_ns()
+        self.legs = legs
+        if self.sender is not None:
+            self.sender.send(self.t_s, legs.lengths_m, legs.pose, self.flags)
+
+
 def run_live(
     receiver: Receiver,
     config: LiveConfig,
@@ -279,14 +299,15 @@ def run_live(
     washout = make_live_washout(config.washout, dt, config.mpc_budget_s)
     loop_cfg = LoopConfig(washout_dt_s=dt, park_max_s=config.park_max_s)
     stage = LegStage(dt, safety=SafetyLayer(config.safety, dt_s=dt))
-    stepper = LoopStepper(washout, loop_cfg, twin=twin, leg_stage=stage)
+    loop = ClosedLoop(washout, loop_cfg, twin=twin, leg_stage=stage)
     safety: SafetyLayer = stage.safety  # type: ignore[assignment]
 
     first = _wait_first(receiver, config.wait_s, stop)
-    stepper.start(CueSample(0.0, first.packet.f_mps2, first.packet.omega_rad_s))
+    loop.reset(CueSample(0.0, first.packet.f_mps2, first.packet.omega_rad_s))
     wall0 = time.perf_counter()
     cap = int(round((config.duration_s or 60.0) / dt)) + 1
-    record = LoopRecord.empty(cap)
+    log = TickLog(cap)
+    outbox = _Outbox(sender)
     aircraft = np.zeros((cap, 6))
     state = np.zeros(cap, dtype=np.int64)
     seq = np.zeros(cap, dtype=np.int64)
@@ -304,9 +325,8 @@ def run_live(
     prev_state = ENGAGED
     k = 0
     while not stop.is_set() and (n_limit is None or k < n_limit):
-        if k == len(record):
-            grow = len(record)
-            record = record.resized(len(record) + grow)
+        if k == len(state):
+            grow = len(state)
             aircraft, state, seq, arrival, gain = (
                 np.concatenate([a, np.zeros((grow,) + a.shape[1:], dtype=a.dtype)])
                 for a in (aircraft, state, seq, arrival, gain)
@@ -332,21 +352,15 @@ def run_live(
             state[k], seq[k], arrival[k] = STALE, -1, 0
         prev_state = int(state[k])
         aircraft[k] = last_cue
-        record.record_reading(k, stepper.reading)
-        cmd, legs = stepper.command(sample)
-        t_legs = time.perf_counter()
+        outbox.t_s, outbox.flags = k * dt, FLAG_ENGAGED if sample is not None else 0
+        log.append(loop.step(sample, on_legs=outbox))
         if sample is not None:
             if got is not None:
-                lat.append(t_legs - got.read_s)
-            age.append((time.time_ns() - last.arrival_ns) * 1e-9)  # type: ignore[union-attr]
-        if sender is not None:
-            flags = FLAG_ENGAGED if sample is not None else 0
-            sender.send(k * dt, legs.lengths_m, legs.pose, flags)
-        record.record_command(k, cmd, legs)
-        stepper.advance(legs)
+                lat.append(outbox.perf_s - got.read_s)
+            age.append((outbox.wall_ns - last.arrival_ns) * 1e-9)  # type: ignore[union-attr]
         gain[k] = safety.gain
         if on_tick is not None:
-            on_tick(k, k * dt, stepper.reading, legs, last_cue, int(state[k]))
+            on_tick(k, k * dt, loop.reading, outbox.legs, last_cue, int(state[k]))
         t_end = time.perf_counter()
         compute.append(t_end - t_start)
         if t_end > target + dt:
@@ -367,17 +381,17 @@ def run_live(
         n_tail[0] += 1
         park_pacer.k += 1
 
-    park = stepper.park_tail(on_period=park_period)
-    record = record.resized(n)
-    result = finish_run(
-        stepper,
-        record,
+    park = loop.park(on_legs=park_period)
+    result = assemble_result(
+        loop,
+        log,
         scenario=f"live {receiver.address.url()}",
         washout_name=config.washout,
         t_s=np.arange(n) * dt,
-        aircraft=aircraft[:n].copy(),
+        f_mps2=aircraft[:n, :3].copy(),
+        omega_rad_s=aircraft[:n, 3:].copy(),
         park=park,
-        wall0_s=wall0,
+        wall0=wall0,
     )
     live = live_metrics(
         receiver,

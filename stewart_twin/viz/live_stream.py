@@ -19,8 +19,8 @@ import rerun as rr
 
 from stewart_twin.core.errors import UserError
 from stewart_twin.core.limits import DOF_NAMES
-from stewart_twin.loop import LegCommand
 from stewart_twin.platform import kinematics
+from stewart_twin.platform.safety import LegCommand
 from stewart_twin.viz.rrd import APP_ID, COLORS, LEG_COLORS, TIMELINE, blueprint, log_scene
 
 __all__ = ["LiveStream", "RERUN_MODES"]
