@@ -321,7 +321,8 @@ class FlakyBackend:
 def test_forced_failures_keep_loop_running_and_in_limits() -> None:
     fails = set(range(100, 104)) | set(range(250, 450)) | {600, 602, 604}
     backend = FlakyBackend(fails, raise_calls={300, 700})
-    mpc = MPCWashout(backend=backend)
+    # the fallback chain itself: no soft QP to rescue the injected "infeasible" solves
+    mpc = MPCWashout(MPCParams(soft_price=None), backend=backend)
     poses, vels, accs, _, _ = run(mpc, violent_cue, 800)
     st = mpc.stats
     n_bad = st.fallbacks["failed"] + st.fallbacks["infeasible"]

@@ -83,6 +83,7 @@ from stewart_twin.washout.qp import (
     jerk_cost,
     make_backend,
 )
+from stewart_twin.washout.soft_qp import solve_soft
 
 F64 = NDArray[np.float64]
 
@@ -252,6 +253,14 @@ class MPCParams:
         braking.
     brake_omega_rad_s : float
         Natural frequency of the critically damped brake toward neutral (rad/s).
+    soft_price : float or None
+        Linear price per unit of constraint violation (per m, m/s, m/s^2 of a row) of the soft
+        QP solved when the hard QP is infeasible (:mod:`~stewart_twin.washout.soft_qp`); an
+        exact penalty above the rows' multipliers, so the soft plan meets every row it can.
+        ``None``: no soft QP, an infeasible step falls back to the shifted plan or the brake.
+    soft_rod_factor : float
+        Rod-length rows are priced this many times higher: the rods are the physical end
+        stops, the other rows guard them.
     """
 
     horizon_s: float = 2.0
@@ -281,6 +290,8 @@ class MPCParams:
     time_budget_s: float | None = None
     max_shift_steps: int = 10
     brake_omega_rad_s: float = 1.5
+    soft_price: float | None = 1e5
+    soft_rod_factor: float = 10.0
 
     def __post_init__(self) -> None:
         def chk(name: str, ok: bool, rng: str) -> None:
@@ -348,6 +359,16 @@ class MPCParams:
             ">= 0",
         )
         chk("brake_omega_rad_s", 0.05 <= self.brake_omega_rad_s <= 20.0, "in [0.05, 20]")
+        chk(
+            "soft_price",
+            self.soft_price is None or (math.isfinite(self.soft_price) and self.soft_price > 0.0),
+            "None or finite > 0",
+        )
+        chk(
+            "soft_rod_factor",
+            math.isfinite(self.soft_rod_factor) and self.soft_rod_factor >= 1.0,
+            "finite >= 1",
+        )
 
     def cost_weights(
         self, limits: WorkspaceLimits = TABLE4, thresholds: PerceptionThresholds = TABLE1
@@ -394,6 +415,13 @@ class MPCStats:
     recoveries : int
         Solves in recovery mode: the present state broke the leg-speed bound or the rod
         stopping envelope, so that QP kept only its position rows.
+    soft_solves : int
+        Steps whose hard QP was infeasible and whose plan came from the soft QP
+        (:mod:`~stewart_twin.washout.soft_qp`) instead of a fallback.
+    max_slack : float
+        Largest slack a soft plan used on any row (the row's unit: m, m/s, m/s^2).
+    slack_sum : float
+        Sum of all slack used by soft plans.
     """
 
     step_times_s: list[float] = field(default_factory=list)
@@ -404,6 +432,9 @@ class MPCStats:
     max_box_violation: float = 0.0
     max_rod_violation_m: float = 0.0
     recoveries: int = 0
+    soft_solves: int = 0
+    max_slack: float = 0.0
+    slack_sum: float = 0.0
 
     @property
     def max_constraint_violation(self) -> float:
@@ -624,6 +655,11 @@ class MPCWashout:
         self._a_full[:m_box] = p.box.a
         self._m_brk = m_brk
         self._m_box = m_box
+        # Soft-QP slack groups: Table 4 box, stopping envelope, rods, leg speed, leg acceleration.
+        sizes = (m_box, m_brk, m_rod, m_lv, m_la)
+        self._soft_groups = np.repeat(np.arange(len(sizes)), sizes)
+        price = prm.soft_price or 0.0
+        self._soft_prices = np.array([price, price, price * prm.soft_rod_factor, price, price])
         h = p.cost.h if p.jerk_h is None else p.cost.h + p.jerk_h
         self._h = np.ascontiguousarray(0.5 * (h + h.T))
         # Rod rows of the first (realised) point use the exact stroke, no margin: that point's
@@ -852,13 +888,7 @@ class MPCWashout:
         a_qp = self._a_full
         pre_t = yaw and self._rinv is not None
         if yaw and not pre_t:
-            # Constraint rows act on fixed-frame inputs U = T U': mix each move's x / y columns
-            # (``_a_full`` keeps the fixed-frame rows: the violation check below uses them).
-            a_qp = self._a_rot
-            np.copyto(a_qp, self._a_full)
-            ax, ay = self._a_full[:, 0::6], self._a_full[:, 1::6]
-            a_qp[:, 0::6] = cy * ax + sy * ay
-            a_qp[:, 1::6] = cy * ay - sy * ax
+            a_qp = self._rotated_rows(cy, sy)
         if yaw:
             # |u'| bounds that keep the rotated fixed-frame components within Table 4.
             k = 1.0 / (abs(cy) + abs(sy))
@@ -885,32 +915,61 @@ class MPCWashout:
         res = self.backend.solve(self._h, f, a_qp, bl, bu, lb, ub, a_changed, n_static, a_dyn_t=a_t)
         st.solve_times_s.append(res.solve_time_s)
         st.iterations.append(res.iterations)
-        if res.status != "optimal" or res.x is None or not np.all(np.isfinite(res.x)):
+        x_qp = res.x
+        solve_s = res.solve_time_s
+        if res.status == "infeasible" and self.params.soft_price is not None:
+            # No plan meets every row: plan the least-violating recovery instead of coasting.
+            a_soft = self._rotated_rows(cy, sy) if yaw else self._a_full
+            soft = solve_soft(
+                self._h, f, a_soft, bl, bu, lb, ub, self._soft_groups, self._soft_prices
+            )
+            st.solve_times_s[-1] += soft.solve_time_s
+            solve_s += soft.solve_time_s
+            if soft.x is not None:
+                st.soft_solves += 1
+                st.max_slack = max(st.max_slack, soft.max_slack)
+                st.slack_sum += float(soft.slack.sum())
+                x_qp = soft.x
+        elif res.status != "optimal":
+            x_qp = None
+        if x_qp is None or not np.all(np.isfinite(x_qp)):
             st.fallbacks["infeasible" if res.status == "infeasible" else "failed"] += 1
             return None
         budget = self.params.time_budget_s
-        if budget is not None and res.solve_time_s > budget:
+        if budget is not None and solve_s > budget:
             st.fallbacks["overrun"] += 1
             return None
-        plan = res.x
+        soft_step = x_qp is not res.x
+        plan = x_qp
         if yaw:  # the plan is kept as fixed-frame inputs
-            plan = res.x.copy()
+            plan = x_qp.copy()
             px, py = plan[0::6].copy(), plan[1::6].copy()
             plan[0::6] = cy * px - sy * py
             plan[1::6] = sy * px + cy * py
-        v = _small_gemv(self._a_full, plan)
-        viol = max(
-            float(np.max(bl - v, initial=0.0)),
-            float(np.max(v - bu, initial=0.0)),
-            float(np.max(lb - res.x, initial=0.0)),
-            float(np.max(res.x - ub, initial=0.0)),
-        )
-        st.max_qp_violation = max(st.max_qp_violation, viol)
+        if not soft_step:  # a relaxed plan breaks its rows by design (counted as slack)
+            v = _small_gemv(self._a_full, plan)
+            viol = max(
+                float(np.max(bl - v, initial=0.0)),
+                float(np.max(v - bu, initial=0.0)),
+                float(np.max(lb - x_qp, initial=0.0)),
+                float(np.max(x_qp - ub, initial=0.0)),
+            )
+            st.max_qp_violation = max(st.max_qp_violation, viol)
         self._plan = plan
         self._x_at_plan = x0.copy()
         self._plan_age = 0
         self._have_plan = True
         return plan[:6].copy()
+
+    def _rotated_rows(self, cy: float, sy: float) -> F64:
+        """Constraint rows on the yaw-frame inputs: ``U = T U'`` mixes each move's x / y columns
+        (``_a_full`` keeps the fixed-frame rows for the violation check)."""
+        a_rot = self._a_rot
+        np.copyto(a_rot, self._a_full)
+        ax, ay = self._a_full[:, 0::6], self._a_full[:, 1::6]
+        a_rot[:, 0::6] = cy * ax + sy * ay
+        a_rot[:, 1::6] = cy * ay - sy * ax
+        return a_rot
 
     def _stoppable(self, pose: F64, vel: F64) -> bool:
         """Can every DOF still stop inside its Table 4 range at full deceleration?"""
