@@ -1,9 +1,12 @@
-"""The soft-constrained QP (stewart_twin.washout.soft_qp) against closed-form optima."""
+"""The soft-constrained QP (stewart_twin.washout.soft_qp) against closed-form optima.
+
+With one row per group the group slack is the row's own slack.
+"""
 
 import numpy as np
 import pytest
 
-from stewart_twin.washout.soft_qp import solve_soft
+from stewart_twin.washout.soft_qp import _SLACK_EPS, solve_soft
 
 INF = np.inf
 
@@ -17,6 +20,7 @@ def _one(bl, bu, w, lb=-10.0, ub=10.0):
         np.array(bu, float),
         np.array([lb]),
         np.array([ub]),
+        np.arange(len(bl)),
         np.array(w, float),
     )
 
@@ -30,10 +34,13 @@ def test_price_above_the_multiplier_is_exact() -> None:
 
 
 def test_price_below_the_multiplier_relaxes() -> None:
-    # price 1 < multiplier 2: minimise u^2/2 + (2 - u) -> u = 1, slack 1
+    # price 1 < multiplier 2: minimise u^2/2 + s + eps s^2/2 with s = 2 - u
+    # -> u = (1 + 2 eps) / (1 + eps), about 1: the row gives way
     r = _one([2.0], [INF], [1.0])
-    assert r.x[0] == pytest.approx(1.0, abs=1e-5)
-    assert r.slack[0] == pytest.approx(1.0, abs=1e-5)
+    eps = _SLACK_EPS  # relative to max |H| = 1
+    u = (1.0 + 2.0 * eps) / (1.0 + eps)
+    assert r.x[0] == pytest.approx(u, abs=1e-8)
+    assert r.slack[0] == pytest.approx(2.0 - u, abs=1e-8)
 
 
 def test_contradictory_rows_take_the_least_slack() -> None:
@@ -43,6 +50,23 @@ def test_contradictory_rows_take_the_least_slack() -> None:
     assert r.x[0] == pytest.approx(1.0, abs=1e-5)
     assert r.slack.sum() == pytest.approx(1.0, abs=1e-5)
     assert r.slack[0] == pytest.approx(1.0, abs=1e-5)
+
+
+def test_one_group_slack_is_the_largest_violation() -> None:
+    # u >= 2 and u >= 3 share one slack; hard u <= 1: the slack is the larger shortfall, 2
+    r = solve_soft(
+        np.eye(1),
+        np.zeros(1),
+        np.ones((2, 1)),
+        np.array([2.0, 3.0]),
+        np.array([INF, INF]),
+        np.array([-10.0]),
+        np.array([1.0]),
+        np.array([0, 0]),
+        np.array([1e3]),
+    )
+    assert r.x[0] == pytest.approx(1.0, abs=1e-6)
+    assert r.slack[0] == pytest.approx(2.0, abs=1e-4)
 
 
 def test_hard_bounds_always_hold() -> None:
@@ -64,7 +88,8 @@ def test_feasible_problem_matches_the_hard_optimum() -> None:
     bl, bu = v - 5.0, v + 5.0  # far from the optimum: these rows stay inactive
     bu[0] = v[0] - 0.5  # one active row
     bl[0] = -INF
-    r = solve_soft(h, f, a, bl, bu, -10 * np.ones(n), 10 * np.ones(n), np.full(m, 1e3))
+    groups = np.zeros(m, dtype=int)  # one slack for all rows: exact above the multiplier sum
+    r = solve_soft(h, f, a, bl, bu, -10 * np.ones(n), 10 * np.ones(n), groups, np.array([1e3]))
     # KKT of the hard problem with row 0 active: h x + f + mu a0 = 0, a0 x = bu0
     a0 = a[0]
     hinv_a0 = np.linalg.solve(h, a0)
