@@ -427,10 +427,13 @@ def _solver_metrics(washout: Washout) -> dict[str, Any] | None:
     if step_times is not None and len(step_times):
         st = scoring.percentiles_ms(np.asarray(step_times, dtype=float)) or {}
         out["step_p99_ms"] = st.get("p99_ms")
-    for key in ("max_box_violation", "max_rod_violation_m", "max_qp_violation"):
+    for key in ("max_box_violation", "max_rod_violation_m", "max_qp_violation", "max_slack"):
         v = get(key, None)
         if v is not None:
             out[key] = float(v)
+    soft = get("soft_solves", None)
+    if soft is not None:
+        out["soft_solves"] = int(soft)
     return out
 
 
