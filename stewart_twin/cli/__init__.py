@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fly": ("stewart_twin.cli.fly", "fly a scenario in JSBSim and write its cues"),
     "run": ("stewart_twin.cli.run", "run one scenario through one washout and the twin"),
     "compare": ("stewart_twin.cli.compare", "run scenarios with every washout; report"),
+    "sweep": ("stewart_twin.cli.sweep", "run a population of flights through washouts"),
     "omct": ("stewart_twin.cli.omct", "ICAO objective motion cueing test of a washout"),
     "tune": ("stewart_twin.cli.tune", "tune the classical washout on the FAA scenarios"),
     "live": ("stewart_twin.cli.live", "run the twin live beside a flight simulator (UDP)"),

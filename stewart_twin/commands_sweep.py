@@ -1,0 +1,115 @@
+"""``stewart-twin sweep SPEC.toml --out DIR``: a population of flights through several washouts.
+
+The spec (:mod:`stewart_twin.batch.spec`) is validated and expanded before anything starts or
+is written. Runs go through the Dask engine (:mod:`stewart_twin.batch.engine`): an embedded local
+cluster of ``--workers`` processes by default, or the scheduler at ``--address`` (or
+``$STEWART_TWIN_SCHEDULER``). Writes ``DIR/results.csv`` (streamed), ``DIR/summary.json``,
+``DIR/report.md`` and figures; see :mod:`stewart_twin.batch.sweep` for the columns.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from stewart_twin.errors import UserError
+
+
+def _workers(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``stewart-twin sweep``."""
+    parser.add_argument("spec", type=Path, help="sweep spec TOML")
+    parser.add_argument("--out", required=True, type=Path, help="output folder")
+    parser.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="Dask scheduler to use (tcp://host:8786); default $STEWART_TWIN_SCHEDULER, else "
+        "an embedded local cluster",
+    )
+    parser.add_argument(
+        "--workers",
+        type=_workers,
+        default=None,
+        metavar="N",
+        help="worker processes of the embedded cluster (default: the machine's cores; 0: "
+        "serial in this process)",
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="keep the finished rows in DIR, run the rest"
+    )
+    parser.add_argument(
+        "--save-runs",
+        choices=("none", "worst", "all"),
+        default="none",
+        help="write run folders (timeseries, metrics, rrd, png) for no, the worst, or all runs",
+    )
+    parser.add_argument(
+        "--worst", type=int, default=5, metavar="N", help="runs per washout that count as worst"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary lines")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Entry point of ``stewart-twin sweep``."""
+    from stewart_twin.batch.engine import Engine
+    from stewart_twin.batch.spec import load_spec
+    from stewart_twin.batch.sweep import RESULTS_CSV, run_sweep, summarise, write_summary
+
+    if args.worst < 1:
+        raise UserError(f"--worst must be >= 1, got {args.worst}")
+    plan = load_spec(args.spec)
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {str(out)!r} exists and is not a folder")
+    if (out / RESULTS_CSV).exists() and not args.resume:
+        raise UserError(
+            f"{out / RESULTS_CSV} exists: pass --resume to continue it, or another --out"
+        )
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
+    say(
+        f"sweep {plan.name}: {len(plan.flights)} flight(s) x {len(plan.variants)} washout "
+        f"variant(s) = {len(plan.runs)} run(s) -> {out}"
+    )
+    from stewart_twin.sweep_report import run_files, write_report
+
+    with Engine(workers=args.workers, address=args.address) as engine:
+        engine.check_workers()
+        info = engine.describe()
+        say(f"sweep: engine {info}")
+        result = run_sweep(
+            plan,
+            out,
+            engine,
+            resume=args.resume,
+            save_runs=args.save_runs,
+            worst_n=args.worst,
+            saver=run_files,
+            progress=not args.quiet,
+        )
+    summary = summarise(plan, result, n_worst=args.worst, engine_info=info)
+    write_summary(out, summary)
+    write_report(out, plan, result, summary)
+    say(
+        f"sweep: {summary['ok']} ok, {summary['failed']} failed ({result.ran} run now, "
+        f"{result.skipped} resumed) in {result.wall_s:.1f} s; report {out / 'report.md'}"
+    )
+    if not args.quiet:
+        for lab, v in summary["variants"].items():
+            s = v["score"]
+            if s["n"]:
+                print(
+                    f"{lab:>20}: score median {s['median']:.3f}  p10 {s['p10']:.3f}  "
+                    f"p90 {s['p90']:.3f}  (n {s['n']}, failed {v['failed']})"
+                )
+    return 1 if summary["failed"] else 0

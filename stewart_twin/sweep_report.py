@@ -1,0 +1,219 @@
+"""Report and figures of a sweep (``DIR/report.md``, ``DIR/sweep_*.png``), and saved run files.
+
+Figures (matplotlib, Agg): ``sweep_scores.png`` (score distribution per washout variant),
+``sweep_paired.png`` (per-flight score ratio of each variant over the first, with its median and
+the line at 1), ``sweep_axes.png`` (score against each varied flight axis). The report lists
+the per-variant quantiles, the paired ratios with their quantiles and the share of flights
+below 1, the worst flights with their parameters and links to saved runs, and the failures.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FIGURES: tuple[str, ...] = ("sweep_scores.png", "sweep_paired.png", "sweep_axes.png")
+
+
+def run_files(result: Any) -> dict[str, bytes]:
+    """The files of a normal run folder (``stewart-twin run``'s outputs) as bytes.
+
+    Written on the worker into a temporary folder and shipped back, so saving runs needs no
+    file system shared with the workers.
+    """
+    from stewart_twin.outputs import write_run_outputs
+
+    with tempfile.TemporaryDirectory(prefix="stewart-run-") as tmp:
+        paths = write_run_outputs(result, tmp)
+        return {p.name: p.read_bytes() for p in paths}
+
+
+def _fmt(x: Any, nd: int = 3) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.{nd}f}" if math.isfinite(x) else "-"
+    return str(x)
+
+
+def _figures(out: Path, plan: Any, result: Any, summary: dict[str, Any]) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in result.rows if r["status"] == "ok"]
+    labels = list(summary["variants"])
+    written: list[str] = []
+    by = {lab: np.array([float(r["score"]) for r in rows if r["variant"] == lab]) for lab in labels}
+    present = [lab for lab in labels if by[lab].size]
+    if present:
+        fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(present), 4.0))
+        ax.boxplot([by[lab] for lab in present], showfliers=False)
+        for i, lab in enumerate(present, start=1):
+            jitter = np.random.default_rng(i).uniform(-0.15, 0.15, by[lab].size)
+            ax.plot(i + jitter, by[lab], ".", alpha=0.5, ms=4)
+        ax.set_xticks(range(1, len(present) + 1), present, rotation=20)
+        ax.set_ylabel("score (lower is better)")
+        ax.set_title(f"{plan.name}: score per washout ({len(rows)} ok runs)")
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / FIGURES[0], dpi=110)
+        plt.close(fig)
+        written.append(FIGURES[0])
+    paired = [p for p in summary["paired"] if p["n"] and p["denominator"] == labels[0]]
+    if paired:
+        fig, ax = plt.subplots(figsize=(6.5, 4.0))
+        for p in paired:
+            a, b = p["denominator"], p["numerator"]
+            sa = {r["flight_id"]: float(r["score"]) for r in rows if r["variant"] == a}
+            ratio = [
+                float(r["score"]) / sa[r["flight_id"]]
+                for r in rows
+                if r["variant"] == b and sa.get(r["flight_id"], 0) > 0
+            ]
+            ax.hist(ratio, bins=30, histtype="step", lw=1.5, label=f"{b} / {a}")
+            ax.axvline(p["median"], ls=":", color=ax.lines[-1].get_color() if ax.lines else None)
+        ax.axvline(1.0, color="k", lw=1)
+        ax.set_xlabel("per-flight score ratio (< 1: better than the baseline)")
+        ax.set_ylabel("flights")
+        ax.legend()
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / FIGURES[1], dpi=110)
+        plt.close(fig)
+        written.append(FIGURES[1])
+    cols = list(plan.flight_columns)
+    if cols and present:
+        ncol = min(3, len(cols))
+        nrow = math.ceil(len(cols) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.2 * nrow), squeeze=False)
+        for k, col in enumerate(cols):
+            ax = axes[k // ncol][k % ncol]
+            for lab in present:
+                pts = [(r[col], float(r["score"])) for r in rows if r["variant"] == lab and r[col]]
+                if not pts:
+                    continue
+                try:
+                    xs = [float(v) for v, _ in pts]
+                except ValueError:
+                    cats = sorted({v for v, _ in pts})
+                    xs = [cats.index(v) + 0.1 * present.index(lab) for v, _ in pts]
+                    ax.set_xticks(range(len(cats)), cats)
+                ax.plot(xs, [s for _, s in pts], ".", alpha=0.6, ms=4, label=lab)
+            ax.set_xlabel(col)
+            ax.set_ylabel("score")
+            ax.grid(alpha=0.3)
+        for k in range(len(cols), nrow * ncol):
+            axes[k // ncol][k % ncol].set_visible(False)
+        axes[0][0].legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / FIGURES[2], dpi=110)
+        plt.close(fig)
+        written.append(FIGURES[2])
+    return written
+
+
+def report_markdown(plan: Any, result: Any, summary: dict[str, Any], figures: list[str]) -> str:
+    """The text of ``report.md``."""
+    s = summary
+    lines = [
+        f"# Sweep `{s['name']}`",
+        "",
+        s["description"] or "",
+        "",
+        f"{s['runs']} runs ({s['flights']} flights x {len(plan.variants)} washout variants), "
+        f"{s['ok']} ok, {s['failed']} failed; {s['ran_now']} run now, {s['resumed']} resumed; "
+        f"{s['wall_s']:.1f} s on {s['engine']}. Seed {s['seed']}, samples {s['samples']}. "
+        "Score: lower is better. Table: `results.csv`; numbers: `summary.json`.",
+        "",
+        "## Score per washout",
+        "",
+        "| variant | n | failed | median | p10 | p90 | mean | runs with safety interventions "
+        "| rod violations (cmd / measured) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for lab, v in s["variants"].items():
+        q = v["score"]
+        lines.append(
+            f"| {lab} | {q['n']} | {v['failed']} | {_fmt(q['median'])} | {_fmt(q['p10'])} | "
+            f"{_fmt(q['p90'])} | {_fmt(q['mean'])} | {v['runs_with_safety_interventions']} | "
+            f"{v['violations_cmd']} / {v['violations_measured']} |"
+        )
+    axes_of = {lab: v["axes"] for lab, v in s["variants"].items() if v["axes"]}
+    if axes_of:
+        lines += ["", "Washout parameters of the variants:", ""]
+        lines += [f"- `{lab}`: {ax}" for lab, ax in axes_of.items()]
+    if s["paired"]:
+        lines += [
+            "",
+            "## Paired per-flight ratios",
+            "",
+            "Per flight flown by both (score of the first / score of the second); share < 1: "
+            "flights where the first is better.",
+            "",
+            "| ratio | flights | p10 | median | p90 | share < 1 |",
+            "|---|---|---|---|---|---|",
+        ]
+        for p in s["paired"]:
+            lines.append(
+                f"| {p['ratio']} | {p['n']} | {_fmt(p['p10'])} | {_fmt(p['median'])} | "
+                f"{_fmt(p['p90'])} | {_fmt(p['share_below_1'], 2)} |"
+            )
+    lines += ["", "## Worst flights", ""]
+    for lab, worst in s["worst"].items():
+        if not worst:
+            continue
+        lines += [f"### {lab}", "", "| score | scenario | parameters | run |", "|---|---|---|---|"]
+        for w in worst:
+            params = ", ".join(f"{k} = {v}" for k, v in w["axes"].items()) or "-"
+            link = (
+                f"[{w['run_folder']}]({w['run_folder']}/metrics.json)"
+                if w["run_folder"]
+                else (f"`{w['run_id']}` (not saved; `--save-runs worst`)")
+            )
+            lines.append(f"| {w['score']:.3f} | {w['scenario']} | {params} | {link} |")
+        lines.append("")
+    if s["axes"]:
+        lines += [
+            "## Score against each axis",
+            "",
+            "Spearman rank correlation of score with a "
+            "numeric axis (or median score per value of a text axis).",
+            "",
+        ]
+        for col, per in s["axes"].items():
+            cells = []
+            for lab, d in per.items():
+                if "spearman" in d:
+                    cells.append(f"{lab} {_fmt(d['spearman'], 2)}")
+                else:
+                    med = ", ".join(f"{k}: {v:.3f}" for k, v in d["median_by_value"].items())
+                    cells.append(f"{lab} ({med})")
+            lines.append(f"- `{col}`: " + ("; ".join(cells) or "-"))
+        lines.append("")
+    if s["failures"]:
+        lines += ["## Failures", "", "| run_id | variant | error |", "|---|---|---|"]
+        lines += [
+            f"| `{f['run_id']}` | {f['variant']} | {f['error'].replace('|', '/')} |"
+            for f in s["failures"]
+        ]
+        lines.append("")
+    if figures:
+        lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]
+    return "\n".join(lines)
+
+
+def write_report(out: Path, plan: Any, result: Any, summary: dict[str, Any]) -> Path:
+    """Write the figures and ``report.md`` into ``out``; returns the report path."""
+    from stewart_twin.batch.sweep import write_text_atomic
+
+    out = Path(out)
+    figures = _figures(out, plan, result, summary)
+    path = out / "report.md"
+    write_text_atomic(path, report_markdown(plan, result, summary, figures))
+    return path
