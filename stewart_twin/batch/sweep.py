@@ -22,8 +22,9 @@ axis by its dotted name (flight axes in the scenario's unit; washout axes as JSO
 per channel (surge, sway, heave, roll, pitch, yaw) ``<channel>_nrmse`` and ``<channel>_corr``;
 ``legs_min_m``, ``legs_max_m`` (commanded and measured leg lengths, m); ``violations_cmd``
 (1 kHz set-points outside the rod stroke), ``violations_measured`` (100 Hz samples);
-``safety_interventions`` (episodes of all safety-layer kinds), ``actuator_saturation`` (samples); ``solver_fallbacks``,
-``solver_p99_ms`` (empty for washouts without a solver); ``wall_s`` (the run's own wall time, s).
+``safety_interventions`` (episodes of all safety-layer kinds), ``actuator_saturation``
+(samples); ``solver_fallbacks``, ``solver_p99_ms`` (empty for washouts without a solver);
+``wall_s`` (the run's own wall time, s).
 """
 
 from __future__ import annotations
