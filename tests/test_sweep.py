@@ -1,0 +1,311 @@
+"""``stewart-twin sweep`` on real Dask clusters: rows equal ``run``, resume, worker loss, specs.
+
+One small sweep (a short direct-entry JSBSim scenario at two altitudes and a cue CSV; the
+classical washout with one parameter axis and the tuned classical: 9 runs) is run on the
+embedded cluster with 2 workers and serves as the reference table for the other tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from stewart_twin import cli
+from stewart_twin.batch.spec import load_spec
+from stewart_twin.batch.sweep import metric_values, read_results
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = """\
+name = "short_nose_low"
+upset = "nose_low"
+duration_s = 8.0
+[entry]
+mode = "direct"
+[recovery]
+recognition_delay_s = 1.0
+[turbulence]
+seed = 1
+"""
+SPEC = """\
+name = "small"
+scenarios = ["short.toml", "level.csv"]
+washouts = ["classical", "classical-tuned"]
+[vary]
+"aircraft.altitude_ft" = [10000, 12000]
+[washout.classical]
+hp_trans_gain_x = [0.5, 0.6]
+"""
+N_RUNS = 9
+
+
+def _write_inputs(d: Path) -> Path:
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "short.toml").write_text(SCENARIO)
+    lines = ["t_s,fx_mps2,fy_mps2,fz_mps2,p_rad_s,q_rad_s,r_rad_s"]
+    for k in range(801):
+        t = 0.01 * k
+        lines.append(
+            f"{t:.2f},{0.5 * math.sin(t):.6f},0,{-9.81 + 0.3 * math.sin(2 * t):.6f},"
+            f"0,{0.02 * math.sin(t):.6f},0"
+        )
+    (d / "level.csv").write_text("\n".join(lines) + "\n")
+    (d / "small.toml").write_text(SPEC)
+    return d / "small.toml"
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _without_wall(rows: list[dict[str, str]]) -> list[dict[str, str]]:
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def _rows_in(path: Path) -> int:
+    try:
+        return max(0, len(path.read_text().splitlines()) - 1)
+    except FileNotFoundError:
+        return 0
+
+
+def _sweep_cmd(spec: Path, out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "stewart_twin.cli", "sweep", str(spec), "--out", str(out),
+            "--quiet", *extra]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def spec_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _write_inputs(tmp_path_factory.mktemp("sweep_inputs"))
+
+
+@pytest.fixture(scope="module")
+def reference(spec_path: Path, tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, str]]:
+    """The small sweep on the embedded cluster with 2 workers."""
+    out = tmp_path_factory.mktemp("sweep_ref") / "out"
+    assert cli.main(["sweep", str(spec_path), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    rows = read_results(out / "results.csv")
+    for name in ("summary.json", "report.md", "sweep_scores.png", "sweep_paired.png"):
+        assert (out / name).is_file(), name
+    return rows
+
+
+def test_rows_equal_run_command(reference, spec_path, tmp_path):
+    plan = load_spec(spec_path)
+    assert [r["run_id"] for r in reference] == [r.run_id for r in plan.runs]
+    assert len(reference) == N_RUNS and all(r["status"] == "ok" for r in reference)
+    by = {(r["scenario"], r["aircraft.altitude_ft"], r["variant"]): r for r in reference}
+    # registered washouts through `stewart-twin run` itself
+    cases = [
+        ("short_nose_low", "12000.0", "classical-tuned"),
+        ("short_nose_low", "10000.0", "classical-tuned"),
+        ("level", "", "classical-tuned"),
+    ]
+    for scen, alt, washout in cases:
+        if scen == "level":
+            arg = spec_path.parent / "level.csv"
+        else:
+            text = SCENARIO + f"[aircraft]\naltitude_ft = {alt}\n"
+            arg = tmp_path / f"short_{alt}.toml"
+            arg.write_text(text.replace('name = "short_nose_low"\n', 'name = "short_nose_low"\n'))
+        out = tmp_path / f"run_{scen}_{alt}_{washout}"
+        argv = ["run", str(arg), "--washout", washout, "--out", str(out), "--no-rrd", "--no-png"]
+        assert cli.main([*argv, "--quiet"]) == 0
+        metrics = json.loads((out / "metrics.json").read_text())
+        row = by[(scen, alt, washout)]
+        expected = {k: v for k, v in metric_values(metrics).items() if k != "wall_s"}
+        for k, v in expected.items():
+            cell = "" if v is None else repr(float(v)) if isinstance(v, float) else str(v)
+            assert row[k] == cell, (scen, alt, washout, k)
+    # a parameter override: the same loop with the overridden parameter set
+    from stewart_twin import pipeline
+    from stewart_twin.scenario import load_scenario, scenario_cues
+    from stewart_twin.washout.classical import ClassicalParams, ClassicalWashout
+
+    cues = scenario_cues(load_scenario(spec_path.parent / "level.csv"), dt_s=0.01)
+    params = dataclasses.replace(ClassicalParams(), hp_trans_gain_x=0.5)
+    res = pipeline.run_closed_loop(cues, ClassicalWashout(params, dt_s=0.01))
+    assert by[("level", "", "classical#1")]["score"] == repr(res.metrics["score"])
+
+
+def test_one_worker_gives_identical_table(reference, spec_path, tmp_path):
+    out = tmp_path / "one"
+    assert cli.main(["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert _without_wall(read_results(out / "results.csv")) == _without_wall(reference)
+
+
+def test_interrupt_and_resume(reference, spec_path, tmp_path):
+    out = tmp_path / "resumed"
+    proc = subprocess.Popen(_sweep_cmd(spec_path, out, "--workers", "1"), env=_env())
+    try:
+        deadline = time.monotonic() + 90
+        while _rows_in(out / "results.csv") < 3 and time.monotonic() < deadline:
+            assert proc.poll() is None, "sweep ended before it could be interrupted"
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    before = {r["run_id"]: r for r in read_results(out / "results.csv")}
+    assert 3 <= len(before) < N_RUNS
+    assert cli.main(["sweep", str(spec_path), "--out", str(out), "--workers", "2", "--quiet",
+                     "--resume"]) == 0  # fmt: skip
+    after = read_results(out / "results.csv")
+    assert _without_wall(after) == _without_wall(reference)
+    for r in after:  # finished runs were kept, not repeated
+        if r["run_id"] in before:
+            assert r["wall_s"] == before[r["run_id"]]["wall_s"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["resumed"] == len(before) and summary["ran_now"] == N_RUNS - len(before)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def cli_cluster():
+    """``dask scheduler`` + two ``dask worker`` processes (no nanny) on 127.0.0.1."""
+    dask_cli = str(Path(sys.executable).with_name("dask"))
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = _env()
+    procs = [
+        subprocess.Popen(
+            [dask_cli, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )
+    ]  # fmt: skip
+    workers = [
+        subprocess.Popen(
+            [dask_cli, "worker", address, "--nworkers", "1", "--nthreads", "1", "--host",
+             "127.0.0.1", "--no-dashboard", "--no-nanny"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )
+        for _ in range(2)
+    ]  # fmt: skip
+    procs += workers
+    try:
+        from distributed import Client
+
+        with Client(address, timeout=30) as c:
+            c.wait_for_workers(2, timeout=60)
+        yield address, workers
+    finally:
+        for p in reversed(procs):  # only the processes this fixture started
+            if p.poll() is None:
+                p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def test_cluster_by_address(reference, spec_path, tmp_path, cli_cluster):
+    address, _ = cli_cluster
+    out = tmp_path / "remote"
+    assert cli.main(["sweep", str(spec_path), "--out", str(out), "--address", address,
+                     "--quiet"]) == 0  # fmt: skip
+    assert _without_wall(read_results(out / "results.csv")) == _without_wall(reference)
+
+
+def test_worker_killed_mid_sweep(reference, spec_path, tmp_path, cli_cluster):
+    address, workers = cli_cluster
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(_sweep_cmd(spec_path, out, "--address", address), env=_env())
+    try:
+        deadline = time.monotonic() + 90
+        while _rows_in(out / "results.csv") < 1 and time.monotonic() < deadline:
+            assert proc.poll() is None, "sweep ended early"
+            time.sleep(0.02)
+        assert _rows_in(out / "results.csv") < N_RUNS - 2, "too late to kill mid-sweep"
+        os.kill(workers[0].pid, signal.SIGKILL)
+        assert proc.wait(timeout=120) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    rows = read_results(out / "results.csv")
+    assert sorted(r["run_id"] for r in rows) == sorted(r["run_id"] for r in reference)
+    assert _without_wall(rows) == _without_wall(reference)
+
+
+BAD_SPECS = [
+    ('"aircraft.wingspan_ft" = [1, 2]', "vary", "unknown scenario field"),
+    ('"aircraft.altitude_ft" = [1000]', "aircraft.altitude_ft", "out of range [3000, 41000]"),
+    ('"aircraft.altitude_ft" = []', "aircraft.altitude_ft", "empty population"),
+    ('"aircraft.altitude_ft" = { uniform = [4000, 9000] }', "aircraft.altitude_ft", "samples"),
+    ('"aircraft.weight_lb" = { fraction = [0.2, 1.5] }', "aircraft.weight_lb", "[0, 1]"),
+    ('"aircraft.weight_lb" = [150000]', "aircraft.weight_lb", "[107000, 139000] for the 737"),
+]
+
+
+@pytest.mark.parametrize(
+    ("body", "field", "allowed"),
+    [(f'washouts = ["classical"]\n[vary]\n{v}\n', f, a) for v, f, a in BAD_SPECS]
+    + [
+        ('washouts = ["clasical"]\n', "washouts[0]", "unknown washout"),
+        ('washouts = ["classical"]\n[washout.classical]\nhp_gain = 1.0\n', "hp_gain", "valid:"),
+        ('washouts = ["classical"]\n[washout.classical]\nhp_trans_gain_x = -1\n',
+         "hp_trans_gain_x", "must be in"),
+        ('washouts = ["classical"]\n[washout.mpc]\nhorizon_s = 2.0\n', "washout.mpc",
+         "not in washouts"),
+        ('washouts = ["classical"]\nsamples = 0\n', "samples", "[1, 100000]"),
+        ('washouts = ["classical"]\ncolour = 1\n', "colour", "allowed"),
+    ],
+)  # fmt: skip
+def test_bad_spec_is_one_line_exit_2(spec_path, tmp_path, capsys, body, field, allowed):
+    spec = spec_path.parent / f"bad_{abs(hash(body))}.toml"
+    spec.write_text('scenarios = ["short.toml"]\n' + body)
+    out = tmp_path / "never"
+    assert cli.main(["sweep", str(spec), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert str(spec) in err and field in err and allowed in err, err
+    assert not out.exists()
+
+
+def test_csv_scenarios_take_no_flight_axes(spec_path, tmp_path, capsys):
+    spec = spec_path.parent / "csv_only.toml"
+    spec.write_text('scenarios = ["level.csv"]\nwashouts = ["classical"]\n'
+                    '[vary]\n"aircraft.altitude_ft" = [10000]\n')  # fmt: skip
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "x")]) == 2
+    assert "CSV scenarios take no flight axes" in capsys.readouterr().err
+
+
+def test_sampling_is_seeded_and_resolves_fractions(spec_path):
+    spec = spec_path.parent / "lhs.toml"
+    spec.write_text(
+        'scenarios = ["short.toml"]\nwashouts = ["classical"]\nseed = 4\nsamples = 12\n'
+        '[vary]\n"aircraft.type" = ["737", "A320"]\n'
+        '"aircraft.weight_lb" = { fraction = [0.0, 1.0] }\n'
+        '"turbulence.seed" = { integers = [1, 5] }\n'
+    )
+    a, b = load_spec(spec), load_spec(spec)
+    assert [f.flight_id for f in a.flights] == [f.flight_id for f in b.flights]
+    from stewart_twin.aircraft.jsbsim_source import AIRCRAFT
+
+    types = set()
+    for f in a.flights:
+        info = AIRCRAFT[f.scenario.aircraft]
+        assert info.min_weight_lb <= f.scenario.weight_lb <= info.max_weight_lb
+        assert 1 <= f.scenario.turbulence_seed <= 5
+        types.add(f.scenario.aircraft)
+    assert types == {"737", "A320"} and len(a.flights) == 12
