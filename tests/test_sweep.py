@@ -129,13 +129,13 @@ def test_rows_equal_run_command(reference, spec_path, tmp_path):
             cell = "" if v is None else repr(float(v)) if isinstance(v, float) else str(v)
             assert row[k] == cell, (scen, alt, washout, k)
     # a parameter override: the same loop with the overridden parameter set
-    from stewart_twin import pipeline
-    from stewart_twin.scenario import load_scenario, scenario_cues
+    from stewart_twin.cues.scenario import load_scenario, scenario_cues
+    from stewart_twin.loop import run_closed_loop
     from stewart_twin.washout.classical import ClassicalParams, ClassicalWashout
 
     cues = scenario_cues(load_scenario(spec_path.parent / "level.csv"), dt_s=0.01)
     params = dataclasses.replace(ClassicalParams(), hp_trans_gain_x=0.5)
-    res = pipeline.run_closed_loop(cues, ClassicalWashout(params, dt_s=0.01))
+    res = run_closed_loop(cues, ClassicalWashout(params, dt_s=0.01))
     assert by[("level", "", "classical#1")]["score"] == repr(res.metrics["score"])
 
 
@@ -300,7 +300,7 @@ def test_sampling_is_seeded_and_resolves_fractions(spec_path):
     )
     a, b = load_spec(spec), load_spec(spec)
     assert [f.flight_id for f in a.flights] == [f.flight_id for f in b.flights]
-    from stewart_twin.aircraft.jsbsim_source import AIRCRAFT
+    from stewart_twin.cues.aircraft.jsbsim_source import AIRCRAFT
 
     types = set()
     for f in a.flights:
@@ -309,3 +309,28 @@ def test_sampling_is_seeded_and_resolves_fractions(spec_path):
         assert 1 <= f.scenario.turbulence_seed <= 5
         types.add(f.scenario.aircraft)
     assert types == {"737", "A320"} and len(a.flights) == 12
+
+
+def test_bundled_populations():
+    from stewart_twin.cli.sweep import resolve_spec
+
+    ids = {}
+    for name in ("train", "test"):
+        plan = load_spec(resolve_spec(name))
+        assert len(plan.flights) >= 100
+        assert {f.scenario.aircraft for f in plan.flights} == {"737", "A320"}
+        assert {f.scenario.upset for f in plan.flights} == {
+            "nose_low", "nose_high", "bank_nose_low", "bank_nose_high"
+        }  # fmt: skip
+        assert "aircraft.weight_lb" in plan.flight_columns
+        ids[name] = {f.flight_id for f in plan.flights}
+    assert not ids["train"] & ids["test"]
+
+
+def test_every_parametrised_washout_has_a_base():
+    from stewart_twin import registry
+    from stewart_twin.batch.spec import BASE_PARAMS
+
+    assert set(BASE_PARAMS) == set(registry.PARAMS_TYPES)
+    for name, type_name in registry.PARAMS_TYPES.items():
+        assert type(BASE_PARAMS[name]()).__name__ == type_name

@@ -151,7 +151,7 @@ class Engine:
                 self.client.wait_for_workers(1, timeout=CONNECT_TIMEOUT_S)
             except (OSError, TimeoutError) as exc:
                 self.close()
-                from stewart_twin.errors import UserError
+                from stewart_twin.core.errors import UserError
 
                 raise UserError(
                     f"cannot use the Dask scheduler at {self.address}: "
@@ -194,7 +194,7 @@ class Engine:
         """Workers currently connected (1 in serial mode)."""
         if self.client is None:
             return 1
-        return len(self.client.scheduler_info(n_workers=-1)["workers"])
+        return len(self.client.nthreads())
 
     def describe(self) -> str:
         """One line: mode, workers, scheduler address."""
@@ -204,7 +204,7 @@ class Engine:
         return f"{self.mode} Dask cluster, {self.n_workers} worker(s), scheduler {where}"
 
     def check_workers(self, module: str = "stewart_twin") -> None:
-        """Raise :class:`~stewart_twin.errors.UserError` unless every worker imports ``module``
+        """Raise :class:`~stewart_twin.core.errors.UserError` unless every worker imports ``module``
         at this process's version (a cluster installed from another wheel would give other
         numbers, or fail every task)."""
         if self.client is None:
@@ -215,7 +215,7 @@ class Engine:
         seen = self.client.run(_module_version, module)
         bad = {w: v for w, v in seen.items() if v != mine}
         if bad:
-            from stewart_twin.errors import UserError
+            from stewart_twin.core.errors import UserError
 
             w, v = next(iter(bad.items()))
             raise UserError(

@@ -1,11 +1,11 @@
 """Sweep specs (TOML): a population of flights times a set of washouts, validated up front.
 
 A spec names scenarios and washouts, the scenario fields to vary (dotted paths into the scenario
-schema of :mod:`stewart_twin.scenario`, validated by its own field table and by
-:class:`~stewart_twin.scenario.Scenario` itself) and washout parameter overrides (validated by
+schema of :mod:`stewart_twin.cues.scenario`, validated by its own field table and by
+:class:`~stewart_twin.cues.scenario.Scenario` itself) and washout parameter overrides (validated by
 the washout's frozen parameter dataclass). :func:`load_spec` checks everything and expands the
 spec into a :class:`Plan` before any task starts; a bad spec is one
-:class:`~stewart_twin.errors.UserError` line naming the file, the field and what is allowed.
+:class:`~stewart_twin.core.errors.UserError` line naming the file, the field and what is allowed.
 
 Schema::
 
@@ -34,9 +34,10 @@ Schema::
     horizon_s = 2.0                # tuple field: a list of lists), a single value is fixed
 
 Axes: any scenario field except ``name``, ``description``, ``upset``, ``washout_rate_hz`` and
-``[source]`` (runs use the 100 Hz washout period whatever the scenario says). Ranges and choices
-come from :data:`stewart_twin.scenario.SCHEMA`; cross-field rules (weight per aircraft type, bank
-beyond 45 deg for the bank upsets) are checked on every expanded flight by ``Scenario`` itself.
+``[source]`` (runs use the 100 Hz washout period whatever the scenario says). Ranges and
+choices come from :data:`stewart_twin.cues.scenario.SCHEMA`; cross-field rules (weight per
+aircraft type, bank beyond 45 deg for the bank upsets) are checked on every expanded flight by
+``Scenario`` itself.
 CSV scenarios take no flight axes: each is one flight. Sampling: ``samples`` points of a
 scrambled Latin hypercube (:class:`scipy.stats.qmc.LatinHypercube`, seeded by ``seed`` and the
 scenario's position) per JSBSim scenario, one dimension per axis (a list axis takes the value at
@@ -64,7 +65,7 @@ from typing import Any
 import numpy as np
 
 from stewart_twin import __version__
-from stewart_twin.errors import UserError
+from stewart_twin.core.errors import UserError
 
 MAX_SAMPLES: int = 100_000
 """Upper bound of ``samples`` (per scenario)."""
@@ -103,7 +104,7 @@ def _classical_base() -> Any:
 
 
 def _tuned_base() -> Any:
-    from stewart_twin.tuning import load_tuned_params
+    from stewart_twin.registry import load_tuned_params
 
     return load_tuned_params()
 
@@ -120,41 +121,23 @@ def _mpc_preview_base() -> Any:
     return MPCParams(reference="preview")
 
 
-def _build_classical(params: Any, cues: Any, dt_s: float) -> Any:
-    from stewart_twin.washout.classical import ClassicalWashout
-
-    return ClassicalWashout(params, dt_s=dt_s)
-
-
-def _build_mpc(params: Any, cues: Any, dt_s: float) -> Any:
-    from stewart_twin.washout.mpc import MPCWashout
-
-    return MPCWashout(params, dt_s=dt_s)
-
-
-def _build_mpc_preview(params: Any, cues: Any, dt_s: float) -> Any:
-    from stewart_twin.washout.mpc import MPCWashout
-
-    return MPCWashout(params, dt_s=dt_s, preview=cues)
-
-
-PARAMETRISED: dict[str, tuple[Callable[[], Any], Callable[[Any, Any, float], Any]]] = {
-    "classical": (_classical_base, _build_classical),
-    "classical-tuned": (_tuned_base, _build_classical),
-    "mpc": (_mpc_base, _build_mpc),
-    "mpc-preview": (_mpc_preview_base, _build_mpc_preview),
+BASE_PARAMS: dict[str, Callable[[], Any]] = {
+    "classical": _classical_base,
+    "classical-tuned": _tuned_base,
+    "mpc": _mpc_base,
+    "mpc-preview": _mpc_preview_base,
 }
-"""Washouts whose parameters a spec may override: name -> (base parameters, builder).
-
-The base is exactly what the registered washout of that name uses; the builder makes the
-washout from (parameters, cues, dt_s). Other registered washouts run without overrides."""
+"""The parameter set each registered washout with parameters starts from (what its registry
+factory builds without overrides): the overrides of a spec are validated on it, and the full
+set goes into the run's content hash. Every name of
+:data:`stewart_twin.registry.PARAMS_TYPES` has an entry (checked by the tests)."""
 
 
 def washout_names() -> list[str]:
     """Registered washout names (the ones ``stewart-twin run`` accepts)."""
-    from stewart_twin import pipeline
+    from stewart_twin import registry
 
-    return pipeline.washout_names()
+    return registry.washout_names()
 
 
 # --------------------------------------------------------------------------------------------
@@ -226,15 +209,15 @@ class Variant:
         Registered name.
     params : object or None
         Full frozen parameter set (None: the registered washout as is, no parameter table).
-    overridden : bool
-        True when the spec overrides parameters (the washout is then built from ``params``).
+    overrides : dict
+        The parameters the spec sets (passed to :func:`stewart_twin.registry.make_washout`).
     axes : dict
         Column (``washout.NAME.FIELD``) -> value of every washout axis of this variant.
     """
 
     washout: str
     params: Any
-    overridden: bool
+    overrides: dict[str, Any]
     axes: dict[str, Any]
 
 
@@ -378,7 +361,7 @@ class _Ctx:
 
 def _schema_fields() -> dict[str, Any]:
     """Dotted path -> scenario schema field, for every field that may be varied."""
-    from stewart_twin.scenario import SCHEMA
+    from stewart_twin.cues.scenario import SCHEMA
 
     out = {}
     for sec, keys in SCHEMA.items():
@@ -464,7 +447,7 @@ def _parse_axes(ctx: _Ctx, table: str, doc: Any, fields: dict[str, Any]) -> list
 
 
 def _resolve_scenario_arg(ctx: _Ctx, i: int, arg: Any) -> Any:
-    from stewart_twin.scenario import load_scenario, resolve_scenario
+    from stewart_twin.cues.scenario import load_scenario, resolve_scenario
 
     if not isinstance(arg, str) or not arg:
         raise ctx.fail(f"scenarios[{i}] = {arg!r}: expected a bundled name or a file path")
@@ -482,7 +465,7 @@ def _resolve_scenario_arg(ctx: _Ctx, i: int, arg: Any) -> Any:
 def _fraction_range(attr: str, values: dict[str, Any], fields_by_attr: dict[str, Any]) -> tuple:
     """The range a fraction axis spans: per aircraft type for the weight, else the schema's."""
     if attr == "weight_lb":
-        from stewart_twin.aircraft.jsbsim_source import AIRCRAFT
+        from stewart_twin.cues.aircraft.jsbsim_source import AIRCRAFT
 
         info = AIRCRAFT[values["aircraft"]]
         return info.min_weight_lb, info.max_weight_lb
@@ -494,7 +477,11 @@ def _lhs(n: int, d: int, seed: int, stream: int) -> np.ndarray:
     from scipy.stats import qmc
 
     rng = np.random.default_rng(np.random.SeedSequence([seed, stream]))
-    return qmc.LatinHypercube(d=d, rng=rng).random(n)
+    try:
+        sampler = qmc.LatinHypercube(d=d, rng=rng)
+    except TypeError:  # SciPy < 1.15 calls it seed
+        sampler = qmc.LatinHypercube(d=d, seed=rng)
+    return sampler.random(n)
 
 
 def _points(axes: list[Axis], samples: int | None, seed: int, stream: int) -> list[tuple]:
@@ -519,14 +506,14 @@ def _parse_washouts(ctx: _Ctx, names: list[str], doc: Any) -> tuple[list[Variant
         over = doc.get(name, {})
         if not isinstance(over, dict):
             raise ctx.fail(f"washout.{name} must be a table, got {_tname(over)}")
-        base_fn = PARAMETRISED.get(name, (None, None))[0]
+        base_fn = BASE_PARAMS.get(name)
         if base_fn is None:
             if over:
                 raise ctx.fail(
                     f"[washout.{name}]: this washout has no parameter overrides (washouts "
-                    f"with parameters: {', '.join(PARAMETRISED)})"
+                    f"with parameters: {', '.join(BASE_PARAMS)})"
                 )
-            variants.append(Variant(name, None, False, {}))
+            variants.append(Variant(name, None, {}, {}))
             continue
         try:
             base = base_fn()
@@ -561,7 +548,7 @@ def _parse_washouts(ctx: _Ctx, names: list[str], doc: Any) -> tuple[list[Variant
                 bad = ", ".join(f"{k} = {v!r}" for k, v in over_all.items())
                 raise ctx.fail(f"[washout.{name}] {bad}: {exc}") from None
             vaxes = {f"washout.{name}.{k}": v for (k, _), v in zip(axes, combo, strict=True)}
-            variants.append(Variant(name, params, bool(over_all), vaxes))
+            variants.append(Variant(name, params, over_all, vaxes))
         columns += [f"washout.{name}.{k}" for k, _ in axes]
     return variants, columns
 
@@ -727,9 +714,7 @@ def load_spec(path: str | Path) -> Plan:
 
 
 def make_variant_washout(variant: Variant, cues: Any, dt_s: float) -> Any:
-    """The washout of a variant: the registered one, or built from overridden parameters."""
-    if variant.overridden:
-        return PARAMETRISED[variant.washout][1](variant.params, cues, dt_s)
-    from stewart_twin import pipeline
+    """The washout of a variant: the registered one with the variant's parameter overrides."""
+    from stewart_twin import registry
 
-    return pipeline.make_washout(variant.washout, cues, dt_s)
+    return registry.make_washout(variant.washout, cues, dt_s, **variant.overrides)

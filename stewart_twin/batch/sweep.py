@@ -2,8 +2,8 @@
 
 Each flight of a :class:`~stewart_twin.batch.spec.Plan` is one task (its cues stay on the
 cluster and are shared with every run on it); each run is one task depending on it, the same
-closed loop as ``stewart-twin run`` (:func:`stewart_twin.pipeline.run_closed_loop`, the 100 Hz
-washout period, cues from :func:`stewart_twin.scenario.scenario_cues`).
+closed loop as ``stewart-twin run`` (:func:`stewart_twin.loop.run_closed_loop`, the 100 Hz
+washout period, cues from :func:`stewart_twin.cues.scenario.scenario_cues`).
 
 Outputs in DIR:
 
@@ -35,6 +35,7 @@ import json
 import math
 import os
 import re
+import shutil
 import tempfile
 import time
 from collections.abc import Callable
@@ -46,7 +47,7 @@ import numpy as np
 
 from stewart_twin.batch.engine import Engine, ProgressBar
 from stewart_twin.batch.spec import Plan, Run, Variant, make_variant_washout
-from stewart_twin.errors import UserError
+from stewart_twin.core.errors import UserError
 
 CHANNELS: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 """Score channels, in the results' column order."""
@@ -105,11 +106,11 @@ class FlightFailure:
 
 def fly_task(scenario: Any) -> Any:
     """Cues of one flight at the run command's washout period, or a :class:`FlightFailure`."""
-    from stewart_twin import pipeline
-    from stewart_twin.scenario import scenario_cues
+    from stewart_twin.cues.scenario import scenario_cues
+    from stewart_twin.registry import DEFAULT_WASHOUT_DT_S
 
     try:
-        return scenario_cues(scenario, dt_s=pipeline.DEFAULT_WASHOUT_DT_S)
+        return scenario_cues(scenario, dt_s=DEFAULT_WASHOUT_DT_S)
     except Exception as exc:  # a bad flight is a row, not a crashed sweep
         return FlightFailure("flight: " + one_line(exc))
 
@@ -147,14 +148,14 @@ def run_task(
     ``files`` the run folder's files (name -> bytes) when ``saver`` is given. Never raises for
     a failing run (the failure is the returned status and one-line error).
     """
-    from stewart_twin import pipeline
+    from stewart_twin.loop import run_closed_loop
+    from stewart_twin.registry import DEFAULT_WASHOUT_DT_S
 
     if isinstance(cues, FlightFailure):
         return {"status": "failed", "error": cues.error, "metrics": {}, "files": None}
     try:
-        dt = pipeline.DEFAULT_WASHOUT_DT_S
-        washout = make_variant_washout(variant, cues, dt)
-        result = pipeline.run_closed_loop(cues, washout, washout_name=variant.washout)
+        washout = make_variant_washout(variant, cues, DEFAULT_WASHOUT_DT_S)
+        result = run_closed_loop(cues, washout, washout_name=variant.washout)
         metrics = metric_values(result.metrics)
         files = saver(result) if saver is not None else None
     except Exception as exc:  # diverged, bad cue, solver crash: a failed row
@@ -332,12 +333,20 @@ def run_folder_name(row: dict[str, str]) -> str:
 
 
 def _write_files(folder: Path, files: dict[str, bytes]) -> None:
-    from stewart_twin.outputs import write_atomic_set
-
-    def writer(data: bytes) -> Callable[[Path], None]:
-        return lambda p: p.write_bytes(data)
-
-    write_atomic_set(folder, {name: writer(data) for name, data in files.items()})
+    """Write a saved run's folder: staged next to it, fsynced, then renamed into place."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    try:
+        for name, data in files.items():
+            with open(stage / name, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        if folder.exists():
+            shutil.rmtree(folder)
+        os.replace(stage, folder)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _submit_runs(

@@ -25,7 +25,7 @@ def run_files(result: Any) -> dict[str, bytes]:
     Written on the worker into a temporary folder and shipped back, so saving runs needs no
     file system shared with the workers.
     """
-    from stewart_twin.outputs import write_run_outputs
+    from stewart_twin.viz.outputs import write_run_outputs
 
     with tempfile.TemporaryDirectory(prefix="stewart-run-") as tmp:
         paths = write_run_outputs(result, tmp)

@@ -4,7 +4,8 @@ The spec (:mod:`stewart_twin.batch.spec`) is validated and expanded before anyth
 is written. Runs go through the Dask engine (:mod:`stewart_twin.batch.engine`): an embedded local
 cluster of ``--workers`` processes by default, or the scheduler at ``--address`` (or
 ``$STEWART_TWIN_SCHEDULER``). Writes ``DIR/results.csv`` (streamed), ``DIR/summary.json``,
-``DIR/report.md`` and figures; see :mod:`stewart_twin.batch.sweep` for the columns.
+``DIR/report.md`` and figures (columns: :mod:`stewart_twin.batch.sweep`). Bundled specs
+(``train``, ``test``) can be given by name.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from stewart_twin.errors import UserError
+from stewart_twin.core.errors import UserError
 
 
 def _workers(text: str) -> int:
@@ -26,9 +27,20 @@ def _workers(text: str) -> int:
     return v
 
 
+def resolve_spec(arg: str) -> Path:
+    """A spec file path, or the bundled spec of that name (``sweeps/<name>.toml``)."""
+    from stewart_twin.core.resources import SWEEPS_DIR
+
+    p = Path(arg)
+    bundled = SWEEPS_DIR / f"{arg}.toml"
+    if not p.is_file() and bundled.is_file():
+        return bundled
+    return p
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``stewart-twin sweep``."""
-    parser.add_argument("spec", type=Path, help="sweep spec TOML")
+    parser.add_argument("spec", help="sweep spec TOML, or a bundled one by name (train, test)")
     parser.add_argument("--out", required=True, type=Path, help="output folder")
     parser.add_argument(
         "--address",
@@ -68,7 +80,7 @@ def main(args: argparse.Namespace) -> int:
 
     if args.worst < 1:
         raise UserError(f"--worst must be >= 1, got {args.worst}")
-    plan = load_spec(args.spec)
+    plan = load_spec(resolve_spec(args.spec))
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {str(out)!r} exists and is not a folder")
@@ -81,7 +93,7 @@ def main(args: argparse.Namespace) -> int:
         f"sweep {plan.name}: {len(plan.flights)} flight(s) x {len(plan.variants)} washout "
         f"variant(s) = {len(plan.runs)} run(s) -> {out}"
     )
-    from stewart_twin.sweep_report import run_files, write_report
+    from stewart_twin.viz.sweep import run_files, write_report
 
     with Engine(workers=args.workers, address=args.address) as engine:
         engine.check_workers()
