@@ -94,10 +94,21 @@ def spec_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def reference(spec_path: Path, tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, str]]:
     """The small sweep on the embedded cluster with 2 workers."""
     out = tmp_path_factory.mktemp("sweep_ref") / "out"
-    assert cli.main(["sweep", str(spec_path), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    argv = ["sweep", str(spec_path), "--out", str(out), "--workers", "2", "--quiet"]
+    assert cli.main([*argv, "--save-runs", "worst", "--worst", "1"]) == 0
     rows = read_results(out / "results.csv")
     for name in ("summary.json", "report.md", "sweep_scores.png", "sweep_paired.png"):
         assert (out / name).is_file(), name
+    # the worst run of each washout is saved as a normal run folder, linked from the report
+    summary = json.loads((out / "summary.json").read_text())
+    report = (out / "report.md").read_text()
+    for washout in ("classical", "classical-tuned"):
+        worst = max((r for r in rows if r["washout"] == washout), key=lambda r: float(r["score"]))
+        folder = next((out / "runs").glob(f"*-{worst['run_id']}"))
+        assert {p.name for p in folder.iterdir()} >= {"metrics.json", "timeseries.csv"}
+        assert json.loads((folder / "metrics.json").read_text())["score"] == float(worst["score"])
+        assert f"runs/{folder.name}" in report
+    assert summary["runs"] == N_RUNS and summary["failed"] == 0
     return rows
 
 
@@ -137,6 +148,22 @@ def test_rows_equal_run_command(reference, spec_path, tmp_path):
     params = dataclasses.replace(ClassicalParams(), hp_trans_gain_x=0.5)
     res = run_closed_loop(cues, ClassicalWashout(params, dt_s=0.01))
     assert by[("level", "", "classical#1")]["score"] == repr(res.metrics["score"])
+
+
+def test_local_cluster_listens_on_loopback_only():
+    from stewart_twin.batch.engine import Engine
+
+    import psutil
+
+    with Engine(workers=1) as engine:
+        assert engine.n_workers == 1
+        # scheduler in this process; nannies and workers are its descendants
+        pids = {os.getpid()} | {c.pid for c in psutil.Process().children(recursive=True)}
+        ss = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, check=True).stdout
+    ours = [ln for ln in ss.splitlines() if any(f"pid={p}," in ln for p in pids)]
+    assert ours, ss
+    for line in ours:
+        assert line.split()[3].startswith("127.0.0.1:"), line
 
 
 def test_one_worker_gives_identical_table(reference, spec_path, tmp_path):
