@@ -151,9 +151,9 @@ def test_rows_equal_run_command(reference, spec_path, tmp_path):
 
 
 def test_local_cluster_listens_on_loopback_only():
-    from stewart_twin.batch.engine import Engine
-
     import psutil
+
+    from stewart_twin.batch.engine import Engine
 
     with Engine(workers=1) as engine:
         assert engine.n_workers == 1
