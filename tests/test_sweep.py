@@ -324,6 +324,7 @@ def test_sampling_is_seeded_and_resolves_fractions(spec_path):
         '[vary]\n"aircraft.type" = ["737", "A320"]\n'
         '"aircraft.weight_lb" = { fraction = [0.0, 1.0] }\n'
         '"turbulence.seed" = { integers = [1, 5] }\n'
+        '"aircraft.altitude_ft" = { integers = [8000, 9000] }\n'
     )
     a, b = load_spec(spec), load_spec(spec)
     assert [f.flight_id for f in a.flights] == [f.flight_id for f in b.flights]
@@ -334,6 +335,7 @@ def test_sampling_is_seeded_and_resolves_fractions(spec_path):
         info = AIRCRAFT[f.scenario.aircraft]
         assert info.min_weight_lb <= f.scenario.weight_lb <= info.max_weight_lb
         assert 1 <= f.scenario.turbulence_seed <= 5
+        assert isinstance(f.scenario.altitude_ft, float) and f.scenario.altitude_ft.is_integer()
         types.add(f.scenario.aircraft)
     assert types == {"737", "A320"} and len(a.flights) == 12
 

@@ -660,6 +660,9 @@ def load_spec(path: str | Path) -> Plan:
         pts = _points(axes, samples, seed, si) if base.source != "csv" else [()]
         for pi, point in enumerate(pts):
             values = {a.attr: v for a, v in zip(axes, point, strict=True)}
+            for a in axes:  # an integers axis on a float field: the field's type (same hash)
+                if a.form == "integers" and by_attr[a.attr].kind is float:
+                    values[a.attr] = float(values[a.attr])
             direct = {k: v for k, v in values.items() if not any(
                 a.attr == k and a.form == "fraction" for a in axes)}  # fmt: skip
             cur = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
