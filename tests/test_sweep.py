@@ -150,6 +150,29 @@ def test_rows_equal_run_command(reference, spec_path, tmp_path):
     assert by[("level", "", "classical#1")]["score"] == repr(res.metrics["score"])
 
 
+def _exercise(engine) -> None:
+    """The engine API: map_unordered (results, failures, keys), scatter, submit on futures."""
+    import operator
+
+    done = list(engine.map_unordered(operator.neg, [1, 2, "x"], keys=["a", "b", "c"], retries=0))
+    by = {d.key: d for d in done}
+    assert sorted(d.index for d in done) == [0, 1, 2]
+    assert by["a"].result == -1 and by["b"].result == -2 and by["b"].ok
+    assert not by["c"].ok and isinstance(by["c"].error, TypeError)
+    shared = engine.scatter([1.0, 2.0, 3.0])
+    futs = [engine.submit(operator.getitem, shared, i) for i in range(3)]
+    got = sorted(r for _, r, e in engine.as_completed(futs) if e is None)
+    assert got == [1.0, 2.0, 3.0]
+
+
+def test_serial_engine():
+    from stewart_twin.batch.engine import Engine
+
+    with Engine(workers=0) as engine:
+        assert engine.mode == "serial"
+        _exercise(engine)
+
+
 def test_local_cluster_listens_on_loopback_only():
     import psutil
 
@@ -157,6 +180,7 @@ def test_local_cluster_listens_on_loopback_only():
 
     with Engine(workers=1) as engine:
         assert engine.n_workers == 1
+        _exercise(engine)
         # scheduler in this process; nannies and workers are its descendants
         pids = {os.getpid()} | {c.pid for c in psutil.Process().children(recursive=True)}
         ss = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, check=True).stdout
