@@ -18,4 +18,11 @@ done
 "$bin" run nose_low --washout mpc --duration-s 5 --out "$work/run" --no-png --no-rrd >/dev/null
 test -s "$work/run/metrics.json" || { echo "check_wheel: run wrote no metrics.json" >&2; exit 1; }
 "$bin" compare --help >/dev/null
-echo "check_wheel: wheel installed outside the checkout; scenarios, run and compare --help work"
+"$bin" sweep --help >/dev/null
+"$work/venv/bin/python" -c "
+from stewart_twin.batch.spec import load_spec
+from stewart_twin.cli.sweep import resolve_spec
+assert all(len(load_spec(resolve_spec(n)).flights) >= 100 for n in ('train', 'test'))
+" || { echo "check_wheel: bundled sweep populations not found" >&2; exit 1; }
+echo "check_wheel: wheel installed outside the checkout; scenarios, run, compare --help, sweep \
+--help and the bundled sweep populations work"
