@@ -40,6 +40,17 @@ def _fmt(x: Any, nd: int = 3) -> str:
     return str(x)
 
 
+def _short(cell: str) -> str:
+    """A results cell for reading: 4 significant digits, whole units above 1000."""
+    try:
+        v = float(cell)
+    except ValueError:
+        return cell
+    if v.is_integer() or abs(v) >= 1000.0:
+        return f"{v:.0f}"
+    return f"{v:.4g}"
+
+
 def _figures(out: Path, plan: Any, result: Any, summary: dict[str, Any]) -> list[str]:
     import matplotlib
 
@@ -76,8 +87,8 @@ def _figures(out: Path, plan: Any, result: Any, summary: dict[str, Any]) -> list
                 for r in rows
                 if r["variant"] == b and sa.get(r["flight_id"], 0) > 0
             ]
-            ax.hist(ratio, bins=30, histtype="step", lw=1.5, label=f"{b} / {a}")
-            ax.axvline(p["median"], ls=":", color=ax.lines[-1].get_color() if ax.lines else None)
+            _, _, patches = ax.hist(ratio, bins=30, histtype="step", lw=1.5, label=f"{b} / {a}")
+            ax.axvline(p["median"], ls=":", color=patches[0].get_edgecolor())  # its median
         ax.axvline(1.0, color="k", lw=1)
         ax.set_xlabel("per-flight score ratio (< 1: better than the baseline)")
         ax.set_ylabel("flights")
@@ -110,7 +121,8 @@ def _figures(out: Path, plan: Any, result: Any, summary: dict[str, Any]) -> list
             ax.grid(alpha=0.3)
         for k in range(len(cols), nrow * ncol):
             axes[k // ncol][k % ncol].set_visible(False)
-        axes[0][0].legend(fontsize=8)
+        if axes[0][0].get_legend_handles_labels()[0]:
+            axes[0][0].legend(fontsize=8)
         fig.tight_layout()
         fig.savefig(out / FIGURES[2], dpi=110)
         plt.close(fig)
@@ -170,7 +182,7 @@ def report_markdown(plan: Any, result: Any, summary: dict[str, Any], figures: li
             continue
         lines += [f"### {lab}", "", "| score | scenario | parameters | run |", "|---|---|---|---|"]
         for w in worst:
-            params = ", ".join(f"{k} = {v}" for k, v in w["axes"].items()) or "-"
+            params = ", ".join(f"{k} = {_short(v)}" for k, v in w["axes"].items()) or "-"
             link = (
                 f"[{w['run_folder']}]({w['run_folder']}/metrics.json)"
                 if w["run_folder"]
