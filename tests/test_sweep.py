@@ -300,7 +300,7 @@ def test_worker_killed_mid_sweep(reference, spec_path, tmp_path, cli_cluster):
 
 BAD_SPECS = [
     ('"aircraft.wingspan_ft" = [1, 2]', "vary", "unknown scenario field"),
-    ('"aircraft.altitude_ft" = [1000]', "aircraft.altitude_ft", "out of range [3000, 41000]"),
+    ('"aircraft.altitude_ft" = [50000]', "aircraft.altitude_ft", "out of range [{lo}, 41000]"),
     ('"aircraft.altitude_ft" = []', "aircraft.altitude_ft", "empty population"),
     ('"aircraft.altitude_ft" = { uniform = [4000, 9000] }', "aircraft.altitude_ft", "samples"),
     ('"aircraft.weight_lb" = { fraction = [0.2, 1.5] }', "aircraft.weight_lb", "[0, 1]"),
@@ -329,6 +329,9 @@ def test_bad_spec_is_one_line_exit_2(spec_path, tmp_path, capsys, body, field, a
     assert cli.main(["sweep", str(spec), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
+    from stewart_twin.cues.scenario import SCHEMA
+
+    allowed = allowed.format(lo=f"{SCHEMA['aircraft']['altitude_ft'].lo:g}")
     assert str(spec) in err and field in err and allowed in err, err
     assert not out.exists()
 
