@@ -35,8 +35,6 @@ import json
 import math
 import os
 import re
-import shutil
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -47,6 +45,7 @@ import numpy as np
 
 from stewart_twin.batch.engine import Engine, ProgressBar
 from stewart_twin.batch.spec import Plan, Run, Variant, make_variant_washout
+from stewart_twin.core.atomic import write_atomic, write_atomic_set
 from stewart_twin.core.errors import UserError
 
 CHANNELS: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
@@ -253,7 +252,7 @@ class ResultsFile:
         w = csv.DictWriter(buf, fieldnames=self.header, lineterminator="\n")
         w.writeheader()
         w.writerows(rows)
-        write_text_atomic(self.path, buf.getvalue())
+        write_atomic(self.path, buf.getvalue())
 
     def append(self, row: dict[str, str]) -> None:
         """Append one row and make it durable."""
@@ -270,20 +269,6 @@ class ResultsFile:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write a text file completely under a temporary name, fsync, then rename over ``path``."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def read_results(path: Path | str) -> list[dict[str, str]]:
@@ -333,20 +318,8 @@ def run_folder_name(row: dict[str, str]) -> str:
 
 
 def _write_files(folder: Path, files: dict[str, bytes]) -> None:
-    """Write a saved run's folder: staged next to it, fsynced, then renamed into place."""
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
-    try:
-        for name, data in files.items():
-            with open(stage / name, "wb") as fh:
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
-        if folder.exists():
-            shutil.rmtree(folder)
-        os.replace(stage, folder)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+    """Write a saved run's folder; the set of files appears complete or not at all."""
+    write_atomic_set(folder, files)
 
 
 def _submit_runs(
@@ -629,5 +602,5 @@ def summarise(
 def write_summary(out: Path, summary: dict[str, Any]) -> Path:
     """Write ``summary.json`` atomically."""
     path = Path(out) / SUMMARY_JSON
-    write_text_atomic(path, json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    write_atomic(path, json.dumps(summary, indent=2, allow_nan=False) + "\n")
     return path

@@ -222,10 +222,10 @@ def report_markdown(plan: Any, result: Any, summary: dict[str, Any], figures: li
 
 def write_report(out: Path, plan: Any, result: Any, summary: dict[str, Any]) -> Path:
     """Write the figures and ``report.md`` into ``out``; returns the report path."""
-    from stewart_twin.batch.sweep import write_text_atomic
+    from stewart_twin.core.atomic import write_atomic
 
     out = Path(out)
     figures = _figures(out, plan, result, summary)
     path = out / "report.md"
-    write_text_atomic(path, report_markdown(plan, result, summary, figures))
+    write_atomic(path, report_markdown(plan, result, summary, figures))
     return path
