@@ -318,3 +318,19 @@ def test_importing_the_package_registers_nothing(imported_all: dict) -> None:
     assert after == before
     assert set(before["washouts"]) >= {"classical", "classical-tuned", "mpc"}
     assert all(v.startswith("stewart_twin.registry.") for v in before["washouts"].values())
+
+
+def test_every_package_ships_in_the_wheel() -> None:
+    import tomllib
+
+    cfg = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(cfg["packages"])
+    found = {
+        ".".join(p.parent.relative_to(REPO_ROOT).parts)
+        for p in PKG.rglob("__init__.py")
+        if "__pycache__" not in p.parts
+    }
+    assert found <= listed, f"packages missing from pyproject.toml: {sorted(found - listed)}"
+    for pkg, folder in cfg["package-dir"].items():
+        assert (REPO_ROOT / folder / "__init__.py").exists(), pkg
+        assert pkg in listed

@@ -24,12 +24,5 @@ SCENARIOS_DIR: Path = _data_dir("stewart_twin.scenarios")
 """Folder of the bundled scenario TOML files."""
 
 
-def _sweeps_dir() -> Path:
-    try:
-        return _data_dir("stewart_twin.sweeps")
-    except FileNotFoundError:  # a checkout imported from its source tree, not installed with it
-        return Path(__file__).resolve().parents[2] / "sweeps"
-
-
-SWEEPS_DIR: Path = _sweeps_dir()
+SWEEPS_DIR: Path = _data_dir("stewart_twin.sweeps")
 """Folder of the bundled sweep specs (``train.toml``, ``test.toml``)."""

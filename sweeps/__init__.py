@@ -1,0 +1,1 @@
+"""The bundled sweep specs (train and test populations), shipped as ``stewart_twin.sweeps``."""
