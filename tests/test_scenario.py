@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import pathlib
 
 import numpy as np
 import pytest
@@ -270,3 +271,16 @@ def test_pilot_defaults_have_one_source():
     # and a scenario left at its defaults hands the pilot exactly PilotConfig's defaults
     cfg = flight_setup(Scenario(name="x", upset="nose_high", duration_s=30.0)).pilot
     assert cfg == PilotConfig(upset="nose_high", target_speed_kcas=cfg.target_speed_kcas)
+
+
+def test_a_folder_named_like_a_bundled_scenario_does_not_hide_it(
+    tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from stewart_twin.cues.scenario import resolve_scenario
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "nose_low").mkdir()  # e.g. a run's output folder
+    assert resolve_scenario("nose_low").name == "nose_low"
+    (tmp_path / "results").mkdir()
+    with pytest.raises(UserError, match="is a folder"):
+        resolve_scenario("results")

@@ -455,8 +455,6 @@ def _resolve_scenario_arg(ctx: _Ctx, i: int, arg: Any) -> Any:
     try:
         if rel.is_file():
             return load_scenario(rel)
-        if Path(arg).is_dir():
-            raise UserError(f"{arg} is a folder, expected a .toml or .csv file")
         return resolve_scenario(arg)
     except UserError as exc:
         raise ctx.fail(f"scenarios[{i}]: {exc}") from None

@@ -46,8 +46,6 @@ def load_cues(spec: str, dt_s: float, duration_s: float | None = None) -> Aircra
     from stewart_twin.cues.resample import resample_cues
     from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
 
-    if Path(spec).is_dir():
-        raise UserError(f"scenario {spec!r} is a folder, expected a .toml or .csv file")
     cues = scenario_cues(resolve_scenario(spec), dt_s=dt_s)
     if duration_s is not None and duration_s < cues.duration_s:
         cues = resample_cues(cues, dt_s, duration_s=duration_s)

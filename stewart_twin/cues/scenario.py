@@ -443,6 +443,9 @@ def _tname(v: Any) -> str:
 def resolve_scenario(arg: str | Path) -> Scenario:
     """A scenario from a command-line argument: a ``.toml`` / ``.csv`` path or a bundled name.
 
+    A file wins over a bundled name; a folder that happens to carry a bundled name (an output folder
+    named after the scenario) does not hide the bundled scenario.
+
     Raises
     ------
     UserError
@@ -454,6 +457,8 @@ def resolve_scenario(arg: str | Path) -> Scenario:
     bundled = SCENARIOS_DIR / f"{arg}.toml"
     if bundled.is_file():
         return load_scenario(bundled)
+    if p.is_dir():
+        raise UserError(f"scenario {str(arg)!r} is a folder, expected a .toml or .csv file")
     names = ", ".join(q.stem for q in list_scenarios())
     raise UserError(f"{arg}: no such scenario file or bundled scenario (bundled: {names})")
 
