@@ -343,3 +343,113 @@ def test_metrics_report_every_intervention_kind_and_the_park(written) -> None:
     assert (out / "timeseries.csv").read_text().count("\n") == len(res.t_s) + 1
     text = rrd.safety_markdown(m)
     assert all(f"| {k} |" in text for k in COUNTER_KINDS) and "Park: parked" in text
+
+
+# --- the compare report, from hand-built metrics mappings ------------------------------------
+
+
+def _metrics(scenario: str, washout: str, score: float, base: float = 0.0, soft=None) -> dict:
+    """A metrics.json mapping with the keys the compare report reads; channel k's peak error
+    is ``base + k`` and its false-cue peak ``base / 10 * k``."""
+    channels = {
+        c: {"nrmse": 0.5, "corr": 0.9, "peak_error": base + k, "false_cue_peak": base / 10 * k}
+        for k, c in enumerate(DOF_NAMES)
+    }
+    solver = None
+    if soft is not None:
+        solver = {"p99_ms": 2.0, "fallbacks": 0, "soft_solves": soft[0], "max_slack": soft[1]}
+    legs = {"min_m": 1.4, "max_m": 1.8, "violations_cmd": 0, "violations_measured": 0}
+    return {
+        "scenario": scenario,
+        "washout": washout,
+        "score": score,
+        "channels": channels,
+        "legs": legs,
+        "solver": solver,
+        "safety": {},
+        "wall_s": 1.0,
+        "realtime_factor": 2.0,
+    }
+
+
+SCORES = {  # scenario -> washout -> score; the optimal run of "c" failed
+    "a": {"classical": 0.8, "classical-tuned": 0.7, "mpc": 0.5, "optimal": 0.4},
+    "b": {"classical": 1.0, "classical-tuned": 0.9, "mpc": 1.1, "optimal": 0.6},
+    "c": {"classical": 0.5, "classical-tuned": 0.45, "mpc": 0.3},
+}
+WASHOUTS = ["classical", "classical-tuned", "mpc", "optimal"]
+
+
+def _runs(washouts=WASHOUTS):
+    return [
+        (
+            _metrics(s, w, v, base=0.1 * (i + 1), soft=(3, 0.0125) if w == "mpc" else None),
+            f"{s}/{w}",
+        )
+        for s, by in SCORES.items()
+        for i, (w, v) in enumerate(by.items())
+        if w in washouts
+    ]
+
+
+def test_share_of_achievable_improvement_is_the_formula() -> None:
+    from stewart_twin.viz.report import report_markdown, share_of_improvement, summary_dict
+
+    summary = summary_dict(_runs(), WASHOUTS, 1.0)
+    share = summary["improvement_share"]
+    assert share["reference"] == "classical" and share["bound"] == "optimal"
+    assert share["bound_score"] == {"a": 0.4, "b": 0.6, "c": None}
+    assert set(share["shares"]) == {"classical-tuned", "mpc"}  # not the reference, not the bound
+    # (classical - washout) / (classical - bound)
+    assert share["shares"]["mpc"]["a"] == pytest.approx((0.8 - 0.5) / (0.8 - 0.4))  # 0.75
+    assert share["shares"]["classical-tuned"]["a"] == pytest.approx(0.25)
+    assert share["shares"]["mpc"]["b"] == pytest.approx(-0.25)  # worse than classical
+    assert share["shares"]["mpc"]["c"] is None  # no bound for this flight
+    assert share_of_improvement(0.8, 0.4, 0.4) == 1.0 and share_of_improvement(0.8, 0.8, 0.4) == 0
+    assert share_of_improvement(0.5, 0.4, 0.5) is None  # bound not below the reference
+    assert json.loads(outputs.dumps_json(summary))["improvement_share"] == share
+    md = report_markdown(summary)
+    head = next(line for line in md.splitlines() if line.startswith("| scenario | classical"))
+    assert head.endswith("| share classical-tuned | share mpc |")
+    assert "| a | 0.800 | 0.700 | 0.500 | 0.400 |" in md
+    row_a = next(line for line in md.splitlines() if line.startswith("| a | 0.800"))
+    assert row_a.endswith("| 0.25 | 0.75 |")
+    assert "bound the `optimal` washout's score" in md
+
+
+def test_no_bound_without_the_optimal_run() -> None:
+    from stewart_twin.viz.report import report_markdown, summary_dict
+
+    washouts = ["classical", "mpc"]
+    summary = summary_dict(_runs(washouts), washouts, 1.0)
+    share = summary["improvement_share"]
+    assert share["bound"] is None and share["shares"] == {} and share["bound_score"] == {}
+    md = report_markdown(summary)
+    assert "No bound: the `optimal` washout" in md and "share mpc" not in md
+
+
+def test_compare_report_lists_peak_errors_false_cues_and_soft_solves() -> None:
+    from stewart_twin.viz.report import report_markdown, summary_dict
+
+    runs = _runs()
+    summary = summary_dict(runs, WASHOUTS, 1.0)
+    for (m, _), r in zip(runs, summary["runs"], strict=True):
+        for c in DOF_NAMES:
+            assert r["channels"][c]["peak_error"] == m["channels"][c]["peak_error"]
+            assert r["channels"][c]["false_cue_peak"] == m["channels"][c]["false_cue_peak"]
+    mpc_a = next(r for r in summary["runs"] if (r["scenario"], r["washout"]) == ("a", "mpc"))
+    assert mpc_a["solver_soft_solves"] == 3 and mpc_a["solver_max_slack"] == 0.0125
+    md = report_markdown(summary)
+    lines = md.splitlines()
+    i = lines.index("### a")
+    assert lines[i + 2] == (
+        "| washout | surge (m/s^2) | sway (m/s^2) | heave (m/s^2) | roll (rad/s) | pitch (rad/s) "
+        "| yaw (rad/s) |"
+    )
+    # mpc on "a" is the third run there: peak 0.3 + k, false-cue peak 0.03 k
+    assert (
+        "| mpc | 0.3 / 0 | 1.3 / 0.03 | 2.3 / 0.06 | 3.3 / 0.09 | 4.3 / 0.12 | 5.3 / 0.15 |"
+        in (lines[i + 4 : i + 9])
+    )
+    assert "a / mpc 3 soft solves, max slack 0.0125" in md
+    assert "classical 3 soft solves" not in md  # classical runs have no solver

@@ -19,12 +19,17 @@ Columns: ``run_id`` (content hash, :func:`stewart_twin.batch.spec.run_id`), ``st
 or ``failed``), ``error`` (one line, empty when ok), ``scenario``, ``washout``, ``variant``
 (the washout name, with ``#k`` when its parameters are an axis), ``flight_id``; one column per
 axis by its dotted name (flight axes in the scenario's unit; washout axes as JSON); ``score``;
-per channel (surge, sway, heave, roll, pitch, yaw) ``<channel>_nrmse`` and ``<channel>_corr``;
+per channel (surge, sway, heave, roll, pitch, yaw) ``<channel>_nrmse``, ``<channel>_corr``,
+``<channel>_peak_error`` (max |perceived simulator - perceived aircraft|) and
+``<channel>_false_cue_peak`` (largest wrong-sign, above-threshold perceived deviation from rest,
+0 when none; both m/s^2 for surge, sway, heave and rad/s for roll, pitch, yaw);
 ``legs_min_m``, ``legs_max_m`` (commanded and measured leg lengths, m); ``violations_cmd``
 (1 kHz set-points outside the rod stroke), ``violations_measured`` (100 Hz samples);
 ``safety_interventions`` (episodes of all safety-layer kinds), ``actuator_saturation``
-(samples); ``solver_fallbacks``, ``solver_p99_ms`` (empty for washouts without a solver);
-``wall_s`` (the run's own wall time, s).
+(samples); ``solver_fallbacks``, ``solver_p99_ms``, ``soft_solves`` (steps re-planned by the
+soft QP) and ``max_slack`` (its largest slack, in the slackened row's unit: m, m/s or m/s^2)
+(empty for washouts without a solver, or without a soft QP); ``wall_s`` (the run's own wall
+time, s).
 """
 
 from __future__ import annotations
@@ -61,7 +66,7 @@ ID_COLUMNS: tuple[str, ...] = (
 )
 METRIC_COLUMNS: tuple[str, ...] = (
     ("score",)
-    + tuple(f"{c}_{k}" for c in CHANNELS for k in ("nrmse", "corr"))
+    + tuple(f"{c}_{k}" for c in CHANNELS for k in ("nrmse", "corr", "peak_error", "false_cue_peak"))
     + (
         "legs_min_m",
         "legs_max_m",
@@ -71,6 +76,8 @@ METRIC_COLUMNS: tuple[str, ...] = (
         "actuator_saturation",
         "solver_fallbacks",
         "solver_p99_ms",
+        "soft_solves",
+        "max_slack",
         "wall_s",
     )
 )
@@ -124,6 +131,8 @@ def metric_values(metrics: dict[str, Any]) -> dict[str, Any]:
     for c in CHANNELS:
         row[f"{c}_nrmse"] = ch[c]["nrmse"]
         row[f"{c}_corr"] = ch[c]["corr"]
+        row[f"{c}_peak_error"] = ch[c]["peak_error"]
+        row[f"{c}_false_cue_peak"] = ch[c]["false_cue_peak"]
     row.update(
         legs_min_m=legs["min_m"],
         legs_max_m=legs["max_m"],
@@ -133,6 +142,8 @@ def metric_values(metrics: dict[str, Any]) -> dict[str, Any]:
         actuator_saturation=int(safety.get("actuator_saturation", 0)),
         solver_fallbacks=solver.get("fallbacks") if solver else None,
         solver_p99_ms=solver.get("p99_ms") if solver else None,
+        soft_solves=solver.get("soft_solves") if solver else None,
+        max_slack=solver.get("max_slack") if solver else None,
         wall_s=metrics["wall_s"],
     )
     return row

@@ -16,6 +16,21 @@ from stewart_twin.viz.outputs import dumps_json
 
 REPORT_FILES: tuple[str, ...] = ("report.md", "summary.json", "comparison.png")
 
+CHANNEL_UNITS: dict[str, str] = {
+    "surge": "m/s^2",
+    "sway": "m/s^2",
+    "heave": "m/s^2",
+    "roll": "rad/s",
+    "pitch": "rad/s",
+    "yaw": "rad/s",
+}
+"""Unit of each perceived channel (specific force, angular rate)."""
+
+SHARE_REFERENCE: str = "classical"
+"""Washout the achievable-improvement share is measured from."""
+SHARE_BOUND: str = "optimal"
+"""Washout whose score is the bound of the achievable-improvement share."""
+
 
 def _fmt(v: Any, spec: str = ".3f") -> str:
     return "-" if v is None else format(v, spec)
@@ -55,7 +70,10 @@ def summary_dict(
                 "score_ideal_command": (m.get("ideal_platform") or {}).get("score_command"),
                 "score_ideal_limited": (m.get("ideal_platform") or {}).get("score_limited"),
                 "channels": {
-                    c: {"nrmse": m["channels"][c]["nrmse"], "corr": m["channels"][c]["corr"]}
+                    c: {
+                        k: m["channels"][c].get(k)
+                        for k in ("nrmse", "corr", "peak_error", "false_cue_peak")
+                    }
                     for c in DOF_NAMES
                 },
                 "legs": {
@@ -68,6 +86,8 @@ def summary_dict(
                 },
                 "solver_p99_ms": None if solver is None else solver.get("p99_ms"),
                 "solver_fallbacks": None if solver is None else solver.get("fallbacks"),
+                "solver_soft_solves": None if solver is None else solver.get("soft_solves"),
+                "solver_max_slack": None if solver is None else solver.get("max_slack"),
                 "safety": m.get("safety", {}),
                 "wall_s": m["wall_s"],
                 "realtime_factor": m["realtime_factor"],
@@ -87,6 +107,7 @@ def summary_dict(
         "runs": rows,
         "score_ratio_mpc_over_classical": pairs.get("mpc/classical", {}),
         "score_ratios": pairs,
+        "improvement_share": improvement_share(score, washouts, scenarios),
         "failed": [dict(f) for f in failed],
         "wall_s": wall_s,
     }
@@ -104,6 +125,52 @@ RATIO_PAIRS: tuple[tuple[str, str], ...] = (
 
 def _ratio(a: float | None, b: float | None) -> float | None:
     return None if a is None or not b else a / b
+
+
+def share_of_improvement(
+    reference: float | None, washout: float | None, bound: float | None
+) -> float | None:
+    """``(reference - washout) / (reference - bound)``: the share of the achievable improvement.
+
+    0 = no better than the reference washout, 1 = as good as the bound, < 0 = worse than the
+    reference. ``None`` when a score is missing or the bound is not below the reference (no
+    improvement to share).
+    """
+    if reference is None or washout is None or bound is None or not reference > bound:
+        return None
+    return (reference - washout) / (reference - bound)
+
+
+def improvement_share(
+    score: Mapping[tuple[str, str], float],
+    washouts: Sequence[str],
+    scenarios: Sequence[str],
+) -> dict[str, Any]:
+    """The ``improvement_share`` block of ``summary.json``.
+
+    Per washout (other than the reference and the bound) and scenario,
+    :func:`share_of_improvement` of its score, from :data:`SHARE_REFERENCE` towards the
+    :data:`SHARE_BOUND` score. ``bound`` is ``None`` (and ``shares`` empty) when the bound's
+    washout is not in the compare.
+    """
+    has_bound = SHARE_BOUND in washouts and SHARE_REFERENCE in washouts
+    shares: dict[str, dict[str, float | None]] = {}
+    if has_bound:
+        for w in washouts:
+            if w in (SHARE_REFERENCE, SHARE_BOUND):
+                continue
+            shares[w] = {
+                s: share_of_improvement(
+                    score.get((s, SHARE_REFERENCE)), score.get((s, w)), score.get((s, SHARE_BOUND))
+                )
+                for s in scenarios
+            }
+    return {
+        "reference": SHARE_REFERENCE,
+        "bound": SHARE_BOUND if has_bound else None,
+        "bound_score": {s: score.get((s, SHARE_BOUND)) for s in scenarios} if has_bound else {},
+        "shares": shares,
+    }
 
 
 def report_markdown(summary: Mapping[str, Any]) -> str:
@@ -130,13 +197,36 @@ def report_markdown(summary: Mapping[str, Any]) -> str:
     washouts = summary["washouts"]
     by = {(r["scenario"], r["washout"]): r for r in summary["runs"]}
     ratios = summary.get("score_ratios") or {}
-    head = "| scenario | " + " | ".join(washouts) + "".join(f" | {k}" for k in ratios)
+    share = summary.get("improvement_share") or {}
+    shares = share.get("shares") or {}
+    head = (
+        "| scenario | "
+        + " | ".join(washouts)
+        + "".join(f" | {k}" for k in ratios)
+        + "".join(f" | share {w}" for w in shares)
+    )
     lines.append(head + " |")
-    lines.append("|---" * (1 + len(washouts) + len(ratios)) + "|")
+    lines.append("|---" * (1 + len(washouts) + len(ratios) + len(shares)) + "|")
     for s in summary["scenarios"]:
         cells = [_fmt(by[(s, w)]["score"]) if (s, w) in by else "-" for w in washouts]
         cells += [_fmt(r.get(s)) for r in ratios.values()]
+        cells += [_fmt(v.get(s), ".2f") for v in shares.values()]
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    ref = share.get("reference", SHARE_REFERENCE)
+    lines.append("")
+    if share.get("bound"):
+        lines.append(
+            f"`share <washout>` = ({ref} - washout) / ({ref} - bound): the share of the "
+            f"achievable improvement over `{ref}` the washout captures, with the bound the "
+            f"`{share['bound']}` washout's score (perfect-knowledge optimum in the same loop): "
+            "0 = no better than the reference, 1 = as good as the bound, < 0 = worse than the "
+            "reference; `-` where a score is missing or the bound is not below the reference."
+        )
+    else:
+        lines.append(
+            f"No bound: the `{SHARE_BOUND}` washout (or `{ref}`) is not in this compare, so the "
+            "share of the achievable improvement is not given (add it to `--washouts`)."
+        )
     lines += [
         "",
         "## Where the score goes: washout, safety limits, twin physics",
@@ -185,11 +275,56 @@ def report_markdown(summary: Mapping[str, Any]) -> str:
             f"{legs['violations_cmd']}/{legs['violations_measured']} | "
             f"{_fmt(r['solver_p99_ms'], '.2f')} | {saf} | [{folder}]({folder}/) |"
         )
+    lines += _peak_section(summary)
+    soft = [r for r in summary["runs"] if r.get("solver_soft_solves") is not None]
+    if soft:
+        lines += [
+            "",
+            "Soft QP (steps whose hard QP was infeasible and were re-planned with slack; "
+            "largest slack in the row's own unit, m, m/s or m/s^2): "
+            + "; ".join(
+                f"{r['scenario']} / {r['washout']} {r['solver_soft_solves']} soft solves, "
+                f"max slack {_fmt(r.get('solver_max_slack'), '.3g')}"
+                for r in soft
+            )
+            + ".",
+        ]
     if summary.get("failed"):
         lines += ["", "## Failed runs", ""]
         lines += [f"- {f['scenario']} / {f['washout']}: {f['error']}" for f in summary["failed"]]
     lines += ["", f"Total wall time: {summary['wall_s']:.1f} s.", ""]
     return "\n".join(lines)
+
+
+def _peak_section(summary: Mapping[str, Any]) -> list[str]:
+    """Per scenario: per-channel peak error and largest false cue of each washout."""
+    lines = [
+        "",
+        "## Jolts: peak error and largest false cue",
+        "",
+        "Per channel `peak / false cue`: `peak` = max |perceived simulator - perceived "
+        "aircraft|, `false cue` = the largest perceived deviation from rest with the wrong sign "
+        "above the Table 1 threshold (0 = none).",
+    ]
+    head = [
+        "| washout | " + " | ".join(f"{c} ({CHANNEL_UNITS[c]})" for c in DOF_NAMES) + " |",
+        "|---" * (1 + len(DOF_NAMES)) + "|",
+    ]
+    for s in summary["scenarios"]:
+        runs = [r for r in summary["runs"] if r["scenario"] == s]
+        if not runs:
+            continue
+        lines += ["", f"### {s}", "", *head]
+        for r in runs:
+            ch = r["channels"]
+            cells = " | ".join(
+                _fmt(ch[c].get("peak_error"), ".3g")
+                + " / "
+                + _fmt(ch[c].get("false_cue_peak"), ".3g")
+                for c in DOF_NAMES
+            )
+            lines.append(f"| {r['washout']} | {cells} |")
+    return lines
 
 
 def write_report(

@@ -4,7 +4,8 @@ Figures (matplotlib, Agg): ``sweep_scores.png`` (score distribution per washout 
 ``sweep_paired.png`` (per-flight score ratio of each variant over the first, with its median and
 the line at 1), ``sweep_axes.png`` (score against each varied flight axis). The report lists
 the per-variant quantiles, the paired ratios with their quantiles and the share of flights
-below 1, the worst flights with their parameters and links to saved runs, and the failures.
+below 1, the peak errors against the tuned classical washout's (:func:`jolt_summary`), the worst
+flights with their parameters and links to saved runs, and the failures.
 """
 
 from __future__ import annotations
@@ -17,6 +18,17 @@ from typing import Any
 import numpy as np
 
 FIGURES: tuple[str, ...] = ("sweep_scores.png", "sweep_paired.png", "sweep_axes.png")
+PEAK_BASELINE: str = "classical-tuned"
+"""Washout whose per-flight peak errors the others are compared with."""
+JOLT_CHANNELS: tuple[tuple[str, str], ...] = (
+    ("surge", "m/s^2"),
+    ("sway", "m/s^2"),
+    ("heave", "m/s^2"),
+    ("roll", "rad/s"),
+    ("pitch", "rad/s"),
+    ("yaw", "rad/s"),
+)
+"""Channels of the results table and their units."""
 
 
 def run_files(result: Any) -> dict[str, bytes]:
@@ -49,6 +61,121 @@ def _short(cell: str) -> str:
     if v.is_integer() or abs(v) >= 1000.0:
         return f"{v:.0f}"
     return f"{v:.4g}"
+
+
+def _num(cell: Any) -> float | None:
+    try:
+        v = float(cell)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def _baseline_label(labels: list[str], rows: list[dict[str, str]]) -> str | None:
+    """The variant of :data:`PEAK_BASELINE`: its own name, else its first parametrised one."""
+    if PEAK_BASELINE in labels:
+        return PEAK_BASELINE
+    washout = {r["variant"]: r["washout"] for r in rows}
+    return next((lab for lab in labels if washout.get(lab) == PEAK_BASELINE), None)
+
+
+def jolt_summary(rows: list[dict[str, str]], labels: list[str]) -> dict[str, Any]:
+    """Peak errors against the tuned classical washout's, and false-cue peak quantiles.
+
+    Parameters
+    ----------
+    rows : list of dict
+        results.csv rows (text cells); only ``ok`` rows count.
+    labels : list of str
+        Variant labels, in report order.
+
+    Returns
+    -------
+    dict
+        ``baseline`` (the baseline variant's label, or ``None`` when it is not in the sweep);
+        ``peak_share`` (per other variant: ``n`` flights flown by both, and per channel plus
+        ``all`` the share of those flights where the variant's ``<channel>_peak_error`` is
+        ``<=`` the baseline's on the same flight; ``None`` when ``n`` is 0);
+        ``false_cue_peak`` (per variant and channel: ``n, p50, p90, max`` of
+        ``<channel>_false_cue_peak`` over its flights, in the channel's unit).
+    """
+    ok = [r for r in rows if r["status"] == "ok"]
+    chans = [c for c, _ in JOLT_CHANNELS]
+
+    def peaks(r: dict[str, str]) -> list[float | None]:
+        return [_num(r.get(f"{c}_peak_error")) for c in chans]
+
+    base = _baseline_label(labels, ok)
+    peak_share: dict[str, Any] = {}
+    if base is not None:
+        ref = {r["flight_id"]: peaks(r) for r in ok if r["variant"] == base}
+        for lab in labels:
+            if lab == base:
+                continue
+            le = []  # per flight flown by both: variant peak <= baseline peak, per channel
+            for r in ok:
+                if r["variant"] != lab or r["flight_id"] not in ref:
+                    continue
+                mine, theirs = peaks(r), ref[r["flight_id"]]
+                if None not in mine and None not in theirs:
+                    le.append([a <= b for a, b in zip(mine, theirs, strict=True)])
+            m = np.array(le, dtype=bool).reshape(-1, len(chans))
+            entry: dict[str, Any] = {"n": len(le)}
+            for k, c in enumerate(chans):
+                entry[c] = float(np.mean(m[:, k])) if le else None
+            entry["all"] = float(np.mean(np.all(m, axis=1))) if le else None
+            peak_share[lab] = entry
+    false_cue: dict[str, Any] = {}
+    for lab in labels:
+        per: dict[str, Any] = {}
+        for c in chans:
+            x = [_num(r.get(f"{c}_false_cue_peak")) for r in ok if r["variant"] == lab]
+            v = np.array([a for a in x if a is not None])
+            if v.size:
+                p50, p90 = np.quantile(v, [0.5, 0.9])
+                per[c] = {"n": int(v.size), "p50": float(p50), "p90": float(p90)}
+                per[c]["max"] = float(v.max())
+            else:
+                per[c] = {"n": 0, "p50": None, "p90": None, "max": None}
+        false_cue[lab] = per
+    return {"baseline": base, "peak_share": peak_share, "false_cue_peak": false_cue}
+
+
+def jolt_markdown(jolts: dict[str, Any]) -> list[str]:
+    """Report lines (a section) of :func:`jolt_summary`."""
+    heads = " | ".join(f"{c} ({u})" for c, u in JOLT_CHANNELS)
+    n = len(JOLT_CHANNELS)
+    lines = ["## Peak error and false cues", ""]
+    base = jolts["baseline"]
+    if base is None:
+        lines += [f"No `{PEAK_BASELINE}` variant in this sweep: no peak-error comparison.", ""]
+    elif jolts["peak_share"]:
+        lines += [
+            f"Share of the flights flown by both where the variant's peak error "
+            f"(max |perceived simulator - perceived aircraft|) is <= `{base}`'s, per channel "
+            "and in all six at once.",
+            "",
+            "| variant | flights | " + " | ".join(c for c, _ in JOLT_CHANNELS) + " | all |",
+            "|---" * (n + 3) + "|",
+        ]
+        for lab, e in jolts["peak_share"].items():
+            cells = " | ".join(_fmt(e[c], 2) for c, _ in JOLT_CHANNELS)
+            lines.append(f"| {lab} | {e['n']} | {cells} | {_fmt(e['all'], 2)} |")
+        lines.append("")
+    lines += [
+        "Largest false cue per flight (wrong-sign perceived cue above threshold, 0 = none): "
+        "p50 / p90 / max over the flights.",
+        "",
+        f"| variant | {heads} |",
+        "|---" * (n + 1) + "|",
+    ]
+    for lab, per in jolts["false_cue_peak"].items():
+        cells = " | ".join(
+            " / ".join(_fmt(per[c][k], 3) for k in ("p50", "p90", "max")) for c, _ in JOLT_CHANNELS
+        )
+        lines.append(f"| {lab} | {cells} |")
+    lines.append("")
+    return lines
 
 
 def _figures(out: Path, plan: Any, result: Any, summary: dict[str, Any]) -> list[str]:
@@ -176,7 +303,8 @@ def report_markdown(plan: Any, result: Any, summary: dict[str, Any], figures: li
                 f"| {p['ratio']} | {p['n']} | {_fmt(p['p10'])} | {_fmt(p['median'])} | "
                 f"{_fmt(p['p90'])} | {_fmt(p['share_below_1'], 2)} |"
             )
-    lines += ["", "## Worst flights", ""]
+    lines += ["", *jolt_markdown(jolt_summary(result.rows, list(s["variants"])))]
+    lines += ["## Worst flights", ""]
     for lab, worst in s["worst"].items():
         if not worst:
             continue
