@@ -390,3 +390,99 @@ def test_every_parametrised_washout_has_a_base():
     assert set(BASE_PARAMS) == set(registry.PARAMS_TYPES)
     for name, type_name in registry.PARAMS_TYPES.items():
         assert type(BASE_PARAMS[name]()).__name__ == type_name
+
+
+# --- peak error, false cues and the soft QP in the table and the report ----------------------
+
+
+def _hand_metrics() -> dict:
+    """A metrics.json mapping with distinct known values in every column metric_values reads."""
+    from stewart_twin.batch.sweep import CHANNELS
+
+    channels = {
+        c: {"nrmse": 0.1 * k, "corr": 0.9, "peak_error": 1.5 + k, "false_cue_peak": 0.25 * k}
+        for k, c in enumerate(CHANNELS)
+    }
+    return {
+        "score": 0.625,
+        "channels": channels,
+        "legs": {"min_m": 1.35, "max_m": 1.85, "violations_cmd": 0, "violations_measured": 0},
+        "safety": {"pose_accel": 2, "actuator_saturation": 1},
+        "solver": {"p99_ms": 4.5, "fallbacks": 1, "soft_solves": 7, "max_slack": 0.03125},
+        "wall_s": 2.0,
+    }
+
+
+def test_new_columns_carry_the_metrics_values(spec_path):
+    from stewart_twin.batch.sweep import CHANNELS, columns, make_row, variant_labels
+
+    plan = load_spec(spec_path)
+    header = columns(plan)
+    for c in CHANNELS:
+        assert f"{c}_peak_error" in header and f"{c}_false_cue_peak" in header
+    assert {"soft_solves", "max_slack"} <= set(header)
+    m = _hand_metrics()
+    outcome = {"status": "ok", "error": "", "metrics": metric_values(m)}
+    row = make_row(plan, plan.runs[0], outcome, variant_labels(plan))
+    assert list(row) == header
+    for k, c in enumerate(CHANNELS):
+        assert float(row[f"{c}_peak_error"]) == 1.5 + k == m["channels"][c]["peak_error"]
+        assert float(row[f"{c}_false_cue_peak"]) == 0.25 * k
+    assert row["soft_solves"] == "7" and float(row["max_slack"]) == 0.03125
+    m["solver"] = None  # a washout without a solver: empty cells
+    row = make_row(plan, plan.runs[0], {**outcome, "metrics": metric_values(m)}, ["x"] * 3)
+    assert row["soft_solves"] == row["max_slack"] == row["solver_p99_ms"] == ""
+
+
+def _jolt_row(variant: str, flight: str, peaks, false_surge: float, status="ok") -> dict:
+    from stewart_twin.batch.sweep import CHANNELS
+
+    row = {"status": status, "variant": variant, "washout": variant.split("#")[0]}
+    row["flight_id"] = flight
+    for c, p in zip(CHANNELS, peaks, strict=True):
+        row[f"{c}_peak_error"] = "" if status != "ok" else repr(float(p))
+        row[f"{c}_false_cue_peak"] = repr(false_surge if c == "surge" else 0.0)
+    return row
+
+
+def test_sweep_report_peak_share_and_false_cue_quantiles():
+    from stewart_twin.viz.sweep import jolt_markdown, jolt_summary
+
+    one, half = [1.0] * 6, [0.5] * 6
+    rows = [
+        _jolt_row("classical", "f1", [2.0] * 6, 0.9),
+        *(_jolt_row("classical-tuned", f, one, 0.1) for f in ("f1", "f2", "f3")),
+        _jolt_row("classical-tuned", "f4", one, 0.1, status="failed"),
+        _jolt_row("mpc", "f1", half, 0.0),  # below in every channel
+        _jolt_row("mpc", "f2", [2.0] + half[1:], 0.2),  # surge above
+        _jolt_row("mpc", "f3", one, 0.4),  # equal counts as <=
+        _jolt_row("mpc", "f4", half, 0.6),  # baseline failed: not paired
+    ]
+    j = jolt_summary(rows, ["classical", "classical-tuned", "mpc"])
+    assert j["baseline"] == "classical-tuned" and set(j["peak_share"]) == {"classical", "mpc"}
+    mpc = j["peak_share"]["mpc"]
+    assert mpc["n"] == 3 and mpc["surge"] == pytest.approx(2 / 3) and mpc["all"] == 2 / 3
+    assert all(mpc[c] == 1.0 for c in ("sway", "heave", "roll", "pitch", "yaw"))
+    assert j["peak_share"]["classical"] == {
+        "n": 1, "surge": 0.0, "sway": 0.0, "heave": 0.0, "roll": 0.0, "pitch": 0.0, "yaw": 0.0,
+        "all": 0.0,
+    }  # fmt: skip
+    fc = j["false_cue_peak"]["mpc"]["surge"]  # 0, 0.2, 0.4, 0.6
+    assert fc["n"] == 4 and fc["p50"] == pytest.approx(0.3) and fc["max"] == 0.6
+    assert fc["p90"] == pytest.approx(0.4 + 0.7 * 0.2)  # linear between the 3rd and 4th value
+    assert j["false_cue_peak"]["classical-tuned"]["surge"]["n"] == 3  # the failed row is out
+    md = "\n".join(jolt_markdown(j))
+    assert "| mpc | 3 | 0.67 | 1.00 | 1.00 | 1.00 | 1.00 | 1.00 | 0.67 |" in md
+    assert "| variant | surge (m/s^2) | sway (m/s^2) | heave (m/s^2) | roll (rad/s) |" in md
+    assert "| mpc | 0.300 / 0.540 / 0.600 | 0.000 / 0.000 / 0.000 |" in md
+    # without the baseline there is no comparison, and a parametrised baseline is its first
+    j = jolt_summary([r for r in rows if r["variant"] != "classical-tuned"], ["classical", "mpc"])
+    assert j["baseline"] is None and j["peak_share"] == {}
+    assert "No `classical-tuned` variant" in "\n".join(jolt_markdown(j))
+    renamed = [{**r, "variant": "classical-tuned#2"} if r["variant"] == "mpc" else r for r in rows]
+    renamed = [
+        {**r, "variant": "classical-tuned#1"} if r["variant"] == "classical-tuned" else r
+        for r in renamed
+    ]
+    j = jolt_summary(renamed, ["classical", "classical-tuned#1", "classical-tuned#2"])
+    assert j["baseline"] == "classical-tuned#1" and j["peak_share"]["classical-tuned#2"] == mpc

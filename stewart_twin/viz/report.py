@@ -54,6 +54,15 @@ def summary_dict(
         Wall time of the whole compare (s).
     failed : sequence of mappings
         Runs that failed in simulation (``scenario``, ``washout``, ``error``).
+
+    Returns
+    -------
+    dict
+        ``washouts``, ``scenarios``, ``runs`` (per run: scores, per channel ``nrmse``,
+        ``corr``, ``peak_error`` and ``false_cue_peak`` in the channel's unit, legs, solver
+        figures including ``solver_soft_solves`` and ``solver_max_slack``, safety, timing),
+        ``score_ratios`` (:data:`RATIO_PAIRS`), ``improvement_share``
+        (:func:`improvement_share`), ``failed``, ``wall_s``.
     """
     rows = []
     for m, folder in runs:
@@ -218,9 +227,11 @@ def report_markdown(summary: Mapping[str, Any]) -> str:
         lines.append(
             f"`share <washout>` = ({ref} - washout) / ({ref} - bound): the share of the "
             f"achievable improvement over `{ref}` the washout captures, with the bound the "
-            f"`{share['bound']}` washout's score (perfect-knowledge optimum in the same loop): "
-            "0 = no better than the reference, 1 = as good as the bound, < 0 = worse than the "
-            "reference; `-` where a score is missing or the bound is not below the reference."
+            f"`{share['bound']}` washout's score (the MPC's problem solved with the whole future "
+            "known, replayed in the same loop; it minimises the MPC's cost, not the score, so a "
+            "share above 1 is possible): 0 = no better than the reference, 1 = as good as the "
+            "bound, < 0 = worse than the reference; `-` where a score is missing or the bound is "
+            "not below the reference."
         )
     else:
         lines.append(
