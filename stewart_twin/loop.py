@@ -6,9 +6,8 @@ Data flow of :func:`run_closed_loop`
    vestibular model: the *reference* (:func:`stewart_twin.perception.vestibular.perceive`, adapted).
 2. Each washout period ``k`` the washout gets cue sample ``k`` and returns a pose command.
 3. :class:`LegStage` (the single place where a pose becomes leg commands; the safety layer of
-   :mod:`stewart_twin.platform.safety` sits inside it when installed) turns it into leg lengths and
-   leg
-   velocities via inverse kinematics and the pose-rate Jacobian.
+   :mod:`stewart_twin.platform.safety` sits inside it when installed) turns it into leg lengths
+   and leg velocities via inverse kinematics and the pose-rate Jacobian.
 4. Between washout samples the twin runs at its own rate (1 kHz) in one ``step(m)`` call: the
    twin extrapolates the leg-length set-point with the commanded leg velocity,
    ``l(t_k + tau) = l_k + v_k tau``, and feeds the velocity forward, so the servo sees a ramp
@@ -34,15 +33,13 @@ own motion). ``safety`` holds episodes per intervention kind (plus ``actuator_sa
 washout-rate samples with an actuator at >= 99.9 % of its forcerange, and
 ``washout_exception`` if any), ``safety_steps_active`` the steps each was active.
 
-State fed to the MPC: by default the MPC runs on **its own prediction** of the platform state
-(the pose it commanded, integrated by its own model), not an oracle and not the twin's state.
-With ``LoopConfig(feed_measurement=True)`` a washout that has ``observe(pose, vel)`` gets the
-twin's measured pose and pose rate (:func:`measured_pose_rate`) each period instead. That is
-off by default because re-synchronising a position-command generator to the measured position
-integrates the servo's tracking error: measured on the MPC of this repository, a constant
-0.1 mm heave offset in the observation walks the commanded heave by 17 mm in 3 s, and in the
-twin (static sag about 0.03 mm, servo lag about 25 ms) zero cues drift to 0.31 m heave. The
-choice is recorded in ``metrics.json`` under ``solver.state_source``.
+State fed to the MPC: by default the MPC runs on **its own prediction** of the platform state (the
+pose it commanded, integrated by its own model), not an oracle and not the twin's state. With
+``LoopConfig(feed_measurement=True)`` a washout that has ``observe(pose, vel)`` gets the twin's
+measured pose and pose rate (:func:`measured_pose_rate`) each period instead. That is off by default
+because re-synchronising a position-command generator to the measured position integrates the
+servo's tracking error (static sag, servo lag) into the commands, so zero cues drift (numbers in
+docs/design-notes.md). The choice is recorded in ``metrics.json`` under ``solver.state_source``.
 
 Compute only: nothing here writes files or imports plotting or logging.
 """

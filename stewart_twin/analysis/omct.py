@@ -9,8 +9,8 @@ simulator motion at the same point. Here that is washout + safety layer + invers
 the MuJoCo twin + the head IMU (:mod:`stewart_twin.loop`), or any other *chain* (a callable
 ``AircraftCues -> ChainOutput``) such as a pure linear filter in the tests.
 
-Sources consulted (stored copies, found with the project's search tool)
------------------------------------------------------------------------
+References
+----------
 * C. Seehof, U. Durak, H. Duda, "Objective Motion Cueing Test - Experiences of a New User", AIAA
   MST conference 2014, DLR: https://studylib.net/doc/18714418/objective-motion-cueing-test---elib
   (also https://vdocuments.mx/objective-motion-cueing-test-experiences-of-a-new-user.html)
@@ -21,13 +21,11 @@ Sources consulted (stored copies, found with the project's search tool)
   aeronautical-journal/article/abs/design-and-evaluation-of-the-objective-motion-cueing-test-and-
   criterion/DCB3FF65F3E7F0D1BCD0B185D6865E15
 
-Only the openings of these documents are available in the stored material (abstract,
-nomenclature, the test concept: one sinusoidal input at the pilot reference point per test,
-output measured at the same point, gain and phase at 12 log-spaced frequencies). **The
-standard's input-amplitude table and the published fidelity boundaries could not be
-retrieved**, so this module does not claim to reproduce them: the amplitudes below are this
-project's own choice (documented, inside the platform's limits) and no boundary is drawn unless
-the user supplies one (``--boundaries FILE``, see :mod:`stewart_twin.analysis.omct_io`).
+The test concept is the standard's (one sinusoidal input at the pilot reference point per
+test, output measured at the same point, gain and phase at 12 log-spaced frequencies). **The
+standard's input-amplitude table and fidelity boundaries are not reproduced**: the amplitudes
+below are this project's own choice (inside the platform's limits) and no boundary is drawn
+unless the user supplies one (``--boundaries FILE``, see :mod:`stewart_twin.analysis.omct_io`).
 
 The ten tests
 -------------

@@ -1,8 +1,8 @@
 """OMCT files: ``omct.json`` (write and read back) and fidelity-boundary files (read).
 
-The published OMCT fidelity boundaries (Hosman & Advani 2016, ICAO Doc 9625 Ed. 4) could not be
-retrieved from the stored sources (see :mod:`stewart_twin.analysis.omct`), so none are built in. A
-boundary file can be supplied::
+The published OMCT fidelity boundaries (Hosman & Advani 2016, ICAO Doc 9625 Ed. 4) are not
+built in (see :mod:`stewart_twin.analysis.omct` and docs/design-notes.md). A boundary file can be
+supplied::
 
     {"source": "where the numbers come from",
      "tests": {"1": {"frequencies_rad_s": [...], "gain_min": [...], "gain_max": [...],

@@ -3,8 +3,7 @@
 Problem
 -------
 Minimise the perceived mismatch ``score`` of :mod:`stewart_twin.perception.scoring` (mean over the
-six
-channels of the RMS perceived error relative to each channel's cue), averaged over the four FAA
+six channels of the RMS perceived error relative to each channel's cue), averaged over the four FAA
 upset scenarios, subject to **zero rod-limit violations**: the exact inverse kinematics of every
 commanded pose (100 Hz) must keep all six legs inside ``[rod_min + margin, rod_max - margin]``
 (margin :data:`ROD_MARGIN_M`, the MPC's default margin, so both washouts get the same stroke).
@@ -28,17 +27,17 @@ closed loop (``stewart-twin tune --verify``).
 
 Optimiser
 ---------
-:func:`scipy.optimize.differential_evolution` (``best1bin``, seeded, deferred updating so the
-population is evaluated in parallel over ``workers`` processes) on :data:`TUNED_BOUNDS`; the
-literature defaults are injected as a population member (``x0``), so the result can only be at
-least as good as the defaults. Infeasible candidates score ``PENALTY + 100 * excess_m`` (any
-feasible candidate beats any infeasible one). The bounds keep every channel alive: high-pass
-gains at least 0.3 (translations) / 0.5 (rotations), force scales at least 0.5, break
-frequencies at most 6 rad/s (translations) / 2 rad/s (rotations); and, because bounds on single
-parameters did not stop the first tuning from cutting roll, yaw and heave to 10-30 % of their
-default gain through break frequency and damping together, a candidate whose direct gain at
-1 rad/s falls below :data:`GAIN_FLOOR_FRACTION` of the defaults' in any channel is infeasible.
-Per-channel results are reported so any remaining trend is visible.
+:func:`pattern_search`, a deterministic compass search from the literature defaults, on
+:data:`TUNED_BOUNDS` (default), or :func:`scipy.optimize.differential_evolution` (``best1bin``,
+seeded, deferred updating, the defaults injected as ``x0``); candidates are evaluated in parallel
+over ``workers`` processes, and the result can only be at least as good as the defaults. Infeasible
+candidates score ``PENALTY + 100 * excess_m`` (any feasible candidate beats any infeasible one). The
+bounds keep every channel alive: high-pass gains at least 0.3 (translations) / 0.5 (rotations),
+force scales at least 0.5, break frequencies at most 6 rad/s (translations) / 2 rad/s (rotations);
+and, because bounds on single parameters cannot stop break frequency and damping together from
+switching a channel off, a candidate whose direct gain at 1 rad/s falls below
+:data:`GAIN_FLOOR_FRACTION` of the defaults' in any channel is infeasible. Per-channel results are
+reported so any remaining trend is visible.
 """
 
 from __future__ import annotations
@@ -68,17 +67,12 @@ from stewart_twin.washout.classical import (
 
 F64 = NDArray[np.float64]
 
-
-"""The shipped parameter set ``classical-tuned`` (written by ``stewart-twin tune``)."""
-
 ROD_MARGIN_M: float = 0.04
 """Stroke kept free at both rod ends by the tuned classical (m).
 
 The safety layer (:mod:`stewart_twin.platform.safety`) keeps 0.02 m and starts braking legs that
-approach
-that band with speed; a candidate tuned up to 0.01 m (the MPC's margin) was braked by it in the
-MuJoCo loop and scored worse there than on the fast path (nose_high 2.23 vs 1.93). 0.04 m keeps
-the tuned classical clear of the safety layer, so the fast path predicts the loop."""
+approach that band with speed; the fast path does not model that braking, so a candidate must
+stay clear of it for the fast path to predict the loop (docs/design-notes.md)."""
 
 PENALTY: float = 1.0e3
 """Objective of an infeasible candidate (plus 100 x its rod excess in m)."""
@@ -87,10 +81,9 @@ GAIN_FLOOR_FRACTION: float = 0.5
 """Each direct channel's gain at 1 rad/s (:func:`~stewart_twin.washout.classical.direct_gains`)
 must stay at least this fraction of the literature defaults' gain.
 
-Without it the tuner of the first session moved break frequencies and damping to their bounds
-and cut roll and yaw to 0.075 (defaults 0.25 / 0.30) and heave to 0.0024 (defaults 0.021) at
-1 rad/s: channels switched off while every gain stayed inside its bound. Half the default gain
-is our choice (no published OMCT fidelity boundary was found to cite); it keeps every channel
+Without it the optimiser can move break frequencies and damping to their bounds and switch a
+channel off while every gain stays inside its bound (docs/design-notes.md). Half the default
+gain is the project's choice, not a published OMCT fidelity boundary; it keeps every channel
 cueing in the band the OMCT reads."""
 
 DEFAULT_GAINS_1RAD_S: F64 = direct_gains(ClassicalParams())

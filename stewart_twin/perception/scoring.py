@@ -37,7 +37,7 @@ when the reference cue itself is below threshold, so imperceptible errors in a q
 count as large. Equal weight over the six channels. Lower is better, 0 is a perfect match, a
 parked platform scores at most 1 per channel; the same formula for every washout.
 
-Why not plain ``rms_error / threshold`` (kept as ``score_thresholds``): it is dominated by the
+Why not plain ``rms_error / threshold`` (available as ``score_thresholds``): it is dominated by the
 sustained g-load of recovery pulls, which no hexapod can render, so it barely separates a parked
 platform from the best washout. Normalising by the cue each channel carries keeps every channel's
 fidelity visible (the comparison is in the README).

@@ -374,8 +374,8 @@ class StewartTwin:
         if n_steps < 1:
             raise ValueError(f"step: n_steps must be >= 1, got {n_steps}")
         m, d = self.model, self.data
-        # Sensors are evaluated once, by the mj_forward below, not in every substep (~20 % faster;
-        # sensors do not feed back into the dynamics).
+        # Sensors are evaluated once, by the mj_forward below, not in every substep: they do not
+        # feed back into the dynamics, so the substeps need not pay for them.
         m.opt.disableflags |= self._dsbl_sensor
         try:
             if self._moving:

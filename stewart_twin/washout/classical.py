@@ -38,9 +38,8 @@ Signal flow per :meth:`ClassicalWashout.step` (aircraft convention: x fwd, y rig
    Velocity and acceleration are passed through the limiter by the chain rule.
 
 Every linear filter is discretised exactly (zero-order hold) by
-:meth:`stewart_twin.perception.vestibular.StateSpace.discretize` — the one discretisation code path
-of the
-project. :attr:`ClassicalWashout.filters` exposes the continuous and discrete systems so their
+:meth:`stewart_twin.perception.vestibular.StateSpace.discretize`, the project's one discretisation
+code path. :attr:`ClassicalWashout.filters` exposes the continuous and discrete systems so their
 frequency responses can be tested against eqs 5-7.
 
 Batch path: :meth:`ClassicalWashout.commands` computes a whole record's commands with the same

@@ -22,7 +22,8 @@ At every control period (100 Hz by default) the controller solves one dense QP:
   cues given at construction (an upper bound on what a predictor could offer).
 * **Solver**: DAQP's native workspace (set up once, warm-started by its retained active set);
   any backend of :mod:`~stewart_twin.washout.qp` can be injected.
-* **Failure handling**: an infeasible / failed solve, an exception, or a solve overrunning
+* **Failure handling**: an infeasible hard QP is re-planned as the soft QP (``soft_price``,
+  :mod:`~stewart_twin.washout.soft_qp`); a failed solve, an exception, or a solve overrunning
   ``time_budget_s`` falls back to the previous plan shifted in time (if that keeps the next
   state in limits, for at most ``max_shift_steps``), else to a braking input toward neutral.
   Counted in :attr:`MPCWashout.stats`; :meth:`MPCWashout.step` never raises.
@@ -119,44 +120,32 @@ class MPCParams:
         [control period, 0.25]. 0.05 s resolves the otolith's 0.016 s pole through exact ZOH.
     n_moves : int
         Number of input moves over the horizon (move blocking; first move = applied input).
-        The QP has ``6 n_moves`` variables. Default 15 (90 variables): with 10 the coarse
-        late blocks could not express the tilt-compensated rotations and roll/pitch tracking
-        degraded (25 % vs 7 % RMS error in a preview test); 15 still solves in ~0.2 ms.
+        The QP has ``6 n_moves`` variables. Default 15 (90 variables): enough late blocks to
+        express tilt-compensated rotations (docs/design-notes.md).
     move_growth : float
         Growth exponent of the move block lengths (1 = uniform blocks).
     n_fine : int
         Number of leading prediction intervals of one control period, each with its own move,
         each constrained. The first is the realised state (its limits are exact); the second
-        is where the next problem starts, and constraining it keeps that problem feasible
-        (with only one fine point, a plan could reach a limit at speed between coarse points
-        and leave the next QP infeasible: measured in the FAA bank scenarios). Default 2.
+        is where the next problem starts, and constraining it keeps that problem feasible (a
+        plan could otherwise reach a limit at speed between coarse points). Default 2.
     constraint_stride : int
         Box and rod rows at every ``constraint_stride``-th grid point (plus the fine ones and
-        the last). Default 3 (every 0.15 s on the coarse grid): the same FAA scores as 2
-        (linear model + exact kinematics, within 0.002) with 372 instead of 510 rows, which
-        took the step's thread-CPU p99 from ~1.25 to ~1.05 ms (measured on this machine).
+        the last). Default 3 (every 0.15 s on the coarse grid): fewer rows than 2 at the same
+        scores (docs/design-notes.md).
     q : 6 floats
         Perceived-error weights, errors counted in Table 1 thresholds. Default
-        (3, 24, 0.01, 0.5, 0.5, 4). Reason: the project score is the mean over channels of
+        (3, 24, 0.01, 0.5, 0.5, 4). The score is the mean over channels of
         ``RMS(error_i) / scale_i`` with ``scale_i = max(RMS of the cue_i, threshold_i)``, while the
         QP minimises ``sum q_i error_i^2``; the weight that makes the QP's marginal trade-offs
-        those of the score is ``q_i ~ threshold_i^2 / (scale_i RMS(error_i))`` (the slope of
-        ``RMS / scale`` in the squared error). A causal controller does not know the run's
-        RMS, so the weights use typical FAA-upset levels: surge cues of 2-5 thresholds, sway
-        quiet or near threshold (any false sway cue counts in thresholds: large weight), heave
-        sustained 2 g pulls no washout renders (tiny weight, so it does not claim the shared rod
-        stroke), roll and pitch rates that mostly cannot be rendered either, yaw quiet.
-
-        The hand-set weights of that reasoning, (1.5, 6, 0.04, 0.5, 1, 2), scored 0.399 /
-        0.349 / 0.671 / 0.612 on the four FAA scenarios in the MuJoCo loop. A coordinate search
-        (``tools/tune_mpc_weights.py``: each weight x2 or x0.5, mean score ratio to
-        ``classical-tuned``, the classical baseline's own tuning scenarios) moved weight from
-        heave and pitch to surge, sway and yaw: these score 0.392 / 0.332 / 0.643 / 0.607.
-        Further along the same path, (6, 192, 0.005, 0.5, 1, 16) scored 0.391 / 0.325 /
-        0.641 / 0.575 but is not the default: on the violent multi-axis cue of the tests it
-        drove the platform into states where 20 QPs were infeasible, and the shifted-plan
-        fallback of those steps tripped the safety layer into ~550 steps of rod braking
-        (``test_safety_layer_does_not_need_to_brake_the_mpc``); these weights are clean there.
+        those of the score is ``q_i ~ threshold_i^2 / (scale_i RMS(error_i))``. A causal
+        controller does not know the run's RMS, so the weights assume typical FAA-upset levels:
+        surge cues of 2-5 thresholds, sway quiet (any false sway cue counts: large weight),
+        heave sustained 2 g pulls no washout renders (tiny weight, so it does not claim the
+        shared rod stroke), roll and pitch rates mostly unrenderable, yaw quiet. The values
+        come from a coordinate search (``tools/tune_mpc_weights.py``) about that reasoning,
+        stopped where the MPC stays clean on the tests' violent multi-axis cue
+        (docs/design-notes.md).
     r : 6 floats
         Acceleration effort. Small (0.01): effort is not a cue; it regularises the QP and
         discourages bang-bang inputs the linear model would forgive but the actuators would not.
@@ -172,17 +161,12 @@ class MPCParams:
     w_jerk : 6 floats
         Weight on input changes (a jerk integral, :func:`~stewart_twin.washout.qp.jerk_cost`),
         normalised per (Table 4 acceleration per second)^2 for one second, including the change
-        from the input applied in the previous period. Default 0.01: without it the causal MPC
-        chattered (heave commands with most of their energy above 3 Hz in the twin; 2-3 x the
-        optimal's RMS accelerations, which the exact kinematics turn into sway false cues
-        through yaw); with it the bank scenarios had no infeasible QP (36 before) and the
-        wings-level sway terms dropped from 0.18-0.22 to 0.03-0.10 (measured, linear model +
-        exact head kinematics). 0.03 was no better. Yaw 0.5: with the platform pitched by
-        theta, a yaw acceleration moves the head (lever arm ``sin theta`` m) sideways and a yaw
-        rate reads as roll rate (``p = phi_dot - sin theta psi_dot``), couplings the linear
-        model does not have; a smoother yaw halved the resulting nose_high sway false cue
-        (0.09 -> 0.04) for a 0.011 lower score there and within 0.003 elsewhere (same
-        evaluation); roll 0.1 made the bank sway worse (0.36 -> 0.40).
+        from the input applied in the previous period. Default 0.01: keeps the causal MPC from
+        chattering (high-frequency inputs that the exact kinematics turn into false cues).
+        Yaw 0.5: with the platform pitched by theta, a yaw acceleration moves the head (lever
+        arm ``sin theta`` m) sideways and a yaw rate reads as roll rate
+        (``p = phi_dot - sin theta psi_dot``), couplings the linear model does not have; a
+        smoother yaw keeps that sway false cue small (docs/design-notes.md).
     rods : bool
         Include the linearised rod-length rows (eq 15). Default True (they bind for this
         geometry: about +-0.55 m surge).
@@ -192,8 +176,7 @@ class MPCParams:
         (:class:`stewart_twin.platform.safety.SafetyParams`: rod margin 0.02 m, and its pose-space
         braking plans to half that margin again, i.e. it starts braking legs 0.03 m from the
         end stops) must never see an MPC command in its band; 0.01 m of linearisation and
-        inter-sample slack on top. With 0.01 m the safety layer braked the MPC 29-280 times
-        per FAA run; with this margin and the stopping envelope below, 0-2 (Table 4 rounding).
+        inter-sample slack on top.
     rod_margin_first_m : float
         Margin of the first (realised) point's rod rows (m), [0, 0.1]; the smaller of it and
         ``rod_margin_m`` is used. Default
@@ -214,17 +197,15 @@ class MPCParams:
         slack). Default 4.5 m/s^2 (the safety layer's 5.0, planned with 0.995).
     leg_rows_horizon_s : float
         The leg speed / acceleration rows cover the rod points and moves of the first
-        ``leg_rows_horizon_s`` of the plan (s). Default 0.5 s: on the whole 2 s horizon they
-        made 354 of the 648 rows and the step's p99 1.4 ms; the executed part of a plan is its
-        first period, re-planned every period, and the stopping envelope already slows legs
-        before the end stops.
+        ``leg_rows_horizon_s`` of the plan (s). Default 0.5 s: only the first period of a plan
+        is executed (re-planned every period) and the stopping envelope already slows legs
+        before the end stops, so rows further out would only cost solve time.
     yaw_frame : bool
         Plan the translational accelerations in the platform's present yaw frame (default
         True). The head feels the fixed-frame acceleration rotated by the yaw angle
         (``f = Rz(-psi) a``); the linear model's otolith input takes ``a`` as is, so with the
-        platform yawed (up to the 26 deg limit in the bank scenarios) every surge
-        acceleration leaked ``-sin(psi) a_x`` into sway: measured sway terms 0.24 (model) vs
-        0.69 (exact kinematics) on bank_nose_low. With this option the QP's surge / sway inputs
+        platform yawed (up to the 26 deg limit) a surge acceleration leaks ``-sin(psi) a_x``
+        into sway that the model does not see. With this option the QP's surge / sway inputs
         are head-frame accelerations ``U'`` at the present yaw (held over the horizon), its
         constraint rows act on ``U = T(psi) U'``, the Table 4 acceleration bounds on ``U'`` are
         shrunk by ``1 / (|cos psi| + |sin psi|)`` so that ``U`` keeps them, and the cost is
@@ -637,7 +618,7 @@ class MPCWashout:
         # pos_min <= p + v |v0| / (2 a_max) <= pos_max, the stopping-distance condition
         # p + v|v| / (2 a_max) in range, linearised about the present rate v0. Without
         # them a plan could reach a limit at speed between coarse points and leave the next
-        # QP infeasible (measured in a violent synthetic run).
+        # QP infeasible.
         kb = p.params.n_fine - 1
         self._brk = (p.pred.gam[kb][POS], p.pred.gam[kb][VEL], p.pred.phi[kb][POS],
                      p.pred.phi[kb][VEL], kb)  # fmt: skip
@@ -663,8 +644,8 @@ class MPCWashout:
         h = p.cost.h if p.jerk_h is None else p.cost.h + p.jerk_h
         self._h = np.ascontiguousarray(0.5 * (h + h.T))
         # Rod rows of the first (realised) point use the exact stroke, no margin: that point's
-        # linearisation error is second order in 10 ms of motion, and a margin there made the
-        # QP infeasible whenever the state had already entered the margin band.
+        # linearisation error is second order in 10 ms of motion, and a margin there would make
+        # the QP infeasible whenever the state has already entered the margin band.
         if p.rods is not None:
             self._rod_lo_adj = np.zeros(m_rod)
             self._rod_hi_adj = np.zeros(m_rod)
@@ -833,9 +814,9 @@ class MPCWashout:
             brake = None
             jac = pose_rate_jacobian(pbar, self.geometry)
             # Recovery: a state that already breaks the leg-speed bound or the stopping
-            # envelope (only after fallbacks or an absurd accepted plan: never in the FAA
-            # runs) would make those rows infeasible for many steps (measured 120 of a fault
-            # injection run); then this step keeps only the position rows (Table 4 + rods).
+            # envelope (only after fallbacks or an absurd accepted plan) would make those rows
+            # infeasible for many steps; then this step keeps only the position rows
+            # (Table 4 + rods).
             jv0 = np.abs(jac[0] @ x0[VEL])
             recover = prm.leg_vel_max_mps is not None and float(jv0.max()) > prm.leg_vel_max_mps
             if prm.rod_brake_acc_mps2 is not None and not recover:

@@ -12,16 +12,15 @@ accelerations (m/s^2, rad/s^2); output ``y`` (6) = perceived specific-force *dev
 The otoliths see ``a + alpha x r_head + B_bar (phi, theta, psi)`` (eq 20: the translational
 acceleration deviation plus gravity tilted into the head frame, small-angle, :data:`TILT_MATRIX`,
 plus the lever-arm acceleration of the pilot's head, which sits ``r_head`` =
-:data:`HEAD_OFFSET_AIRCRAFT_M` (1 m above the platform centre) from the point the pose refers
-to: the angular acceleration ``alpha`` of the platform, an *input* of this model, gives the head
-the linear specific force ``alpha x r_head``, a feed-through of the angular-acceleration inputs
-into the otolith input; the centripetal term ``omega x (omega x r)`` is second order and
-neglected). Without that term the MPC planned rotations whose head acceleration showed up as
-surge / sway false cues in the twin (measured: surge 0.90 instead of 0.53 on nose_low); the
-canals see the rotational rates ``(phi_dot, theta_dot, psi_dot)`` (small angle: Euler rates ~
-body rates, as the paper assumes below eq 18). The model is linear, so the MPC's perceived
-simulator motion is exact for the linear model and a small-angle approximation of the real
-platform.
+:data:`HEAD_OFFSET_AIRCRAFT_M` (1 m above the platform centre) from the point the pose refers to:
+the angular acceleration ``alpha`` of the platform, an *input* of this model, gives the head the
+linear specific force ``alpha x r_head``, a feed-through of the angular-acceleration inputs into the
+otolith input; the centripetal term ``omega x (omega x r)`` is second order and neglected). Without
+that term the MPC would plan rotations whose head acceleration shows up as surge / sway false cues
+in the twin (docs/design-notes.md); the canals see the rotational rates ``(phi_dot, theta_dot,
+psi_dot)`` (small angle: Euler rates ~ body rates, as the paper assumes below eq 18). The model is
+linear, so the MPC's perceived simulator motion is exact for the linear model and a small-angle
+approximation of the real platform.
 
 Discretisation goes through :meth:`StateSpace.discretize` (one ZOH code path for the whole
 project). The prediction grid may be non-uniform (first interval = control period, then a

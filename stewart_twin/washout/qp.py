@@ -357,9 +357,9 @@ class QPBackend(Protocol):
 def _small_gemm(a: F64, b: F64, out: F64, chunk: int = 6) -> None:
     """``out[:] = a @ b`` as a batch of ``chunk``-row products.
 
-    One large ``a @ b`` goes to multithreaded OpenBLAS, which on this 2-core shared machine
-    was measured to stall for 16-40 ms (threads waiting for a busy core) from about 90
-    columns up; batched small products stay single-threaded: 40 us for 126 x 90 @ 90 x 90.
+    One large ``a @ b`` goes to multithreaded OpenBLAS, whose threads can stall for
+    milliseconds waiting for a busy core; batched small products stay single-threaded
+    (timings in docs/design-notes.md).
     """
     m = a.shape[0]
     k = m - m % chunk
@@ -393,18 +393,16 @@ class DaqpBackend:
 
     With ``ldp=True`` (default) the backend does the change of variables ``z = R U``
     (``H = R' R``, Cholesky once) itself and hands DAQP an identity Hessian: DAQP then skips its
-    ``M = A R^-1`` product on every ``update(A=...)`` (measured 0.25 ms -> 0.06 ms for 378 x 60
-    rows), and only the rows that changed (``a_static_rows`` onwards) are re-multiplied here.
+    ``M = A R^-1`` product on every ``update(A=...)``, and only the rows that changed
+    (``a_static_rows`` onwards) are re-multiplied here.
     The simple bounds on ``U`` become general rows ``lb <= R^-1 z <= ub``.
 
-    ``primal_tol`` defaults to 1e-9 (DAQP's own default 1e-6 let rows be violated by ~5e-7,
-    which in the flat directions of this Hessian moved the applied input by up to 0.01 m/s^2
-    against quadprog; 1e-9 agrees to 1e-10 at the same speed).
+    ``primal_tol`` defaults to 1e-9: DAQP's own 1e-6 lets rows be violated enough to move the
+    applied input noticeably in the flat directions of this Hessian.
 
     Rows flagged ``soft`` use DAQP's soft constraints (sense 8, quadratic slack price
-    ``1 / rho_soft``). Not used by the MPC: on this problem (LDP form and plain) DAQP 0.11
-    returned "soft optimal" solutions violating *hard* rows by up to 200 while still
-    reporting many steps infeasible, so the controller keeps every row hard.
+    ``1 / rho_soft``). The MPC does not use them (their solutions can violate *hard* rows on
+    this problem); its soft re-plan is :mod:`~stewart_twin.washout.soft_qp`.
     """
 
     _EXIT_INFEASIBLE = (-1, -6)
@@ -439,8 +437,6 @@ class DaqpBackend:
         factors once and pass the transformed rows as ``a_dyn_t`` to :meth:`solve`, saving the
         per-step ``rows @ R^-1``. The MPC uses it for its yaw-frame rows (its Table 4 box rows
         are then three fixed transformed matrices combined with ``cos psi`` and ``sin psi``).
-        (An earlier version did not hand the updated rows to DAQP on this path, so DAQP kept
-        solving with the previous rows: that was the "67 infeasible QPs" once seen with it.)
         """
         if not self.ldp:
             return None
