@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
+import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.frames import GRAVITY_MPS2
@@ -165,16 +166,34 @@ class DiscreteStateSpace:
         )
 
     def simulate(self, u: ArrayLike, x0: ArrayLike | None = None) -> F64:
-        """Outputs for the input sequence ``u`` (N, n_in) from state ``x0`` (zeros if None)."""
+        """Outputs for the input sequence ``u`` (N, n_in) from state ``x0`` (zeros if None).
+
+        A diagonal ``A`` (the modal vestibular model) runs each state as a first-order
+        recursion in :func:`scipy.signal.lfilter`; any other ``A`` steps the full state.
+        """
         u = np.asarray(u, dtype=float)
         x = np.zeros(self.a.shape[0]) if x0 is None else np.array(x0, dtype=float)
         # y = C x + D u for all samples at once once the state sequence is known.
         xs = np.empty((u.shape[0], x.shape[0]))
         bu = u @ self.b.T
         a = self.a
-        for k in range(u.shape[0]):
-            xs[k] = x
-            x = a @ x + bu[k]
+        poles = np.diag(a)
+        # Non-finite values take the stepping path (its A @ x spreads them to every state).
+        if (
+            u.shape[0] > 0
+            and np.array_equal(a, np.diag(poles))
+            and np.all(np.isfinite(bu))
+            and np.all(np.isfinite(x))
+        ):
+            # x[k+1] = a_i x[k] + bu[k] with x[0] = x0: lfilter of bu by z^-1 / (1 - a_i z^-1).
+            for i, pole in enumerate(poles):
+                xs[:, i] = scipy.signal.lfilter(
+                    [0.0, 1.0], [1.0, -pole], bu[:, i], zi=x[i : i + 1]
+                )[0]
+        else:
+            for k in range(u.shape[0]):
+                xs[k] = x
+                x = a @ x + bu[k]
         return xs @ self.c.T + u @ self.d.T
 
 
