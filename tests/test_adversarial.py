@@ -135,7 +135,9 @@ FAULT_PLAN: dict[int, str] = {
 
 
 def test_mpc_solver_faults_in_the_full_loop_are_contained_and_counted(twin) -> None:
-    params = mpc_mod.MPCParams(time_budget_s=0.5)  # only the injected 10 s solves overrun
+    # the fallback chain itself: no soft QP re-plans the injected "infeasible" solves
+    # (only the injected 10 s solves overrun)
+    params = mpc_mod.MPCParams(time_budget_s=0.5, soft_price=None)
     backend = FaultyBackend(qp_mod.make_backend(params.solver), FAULT_PLAN)
     wo = mpc_mod.MPCWashout(params, dt_s=DT, backend=backend)
     res = pipeline.run_closed_loop(pulse_cues(), wo, twin=twin, washout_name="mpc-faulty")
@@ -158,6 +160,20 @@ def test_mpc_solver_faults_in_the_full_loop_are_contained_and_counted(twin) -> N
     assert "washout_exception" not in res.metrics["safety"]  # the MPC contained its faults
     assert np.all(np.isfinite(res.command))
     assert solver["deterministic"] is False and solver["time_budget_s"] == 0.5
+
+
+def test_injected_infeasible_solves_are_replanned_by_the_soft_qp(twin) -> None:
+    plan = {k: "infeasible" for k in range(40, 60)}
+    backend = FaultyBackend(qp_mod.make_backend("daqp"), plan)
+    wo = mpc_mod.MPCWashout(mpc_mod.MPCParams(), dt_s=DT, backend=backend)
+    res = pipeline.run_closed_loop(pulse_cues(), wo, twin=twin, washout_name="mpc-infeasible")
+    assert_safe(res, twin)
+    solver = res.metrics["solver"]
+    assert backend.injected["infeasible"] == 20
+    # every injected infeasible step got a planned (soft) solution, none a shifted plan or brake
+    assert solver["soft_solves"] >= 20
+    assert solver["fallbacks"] == 0
+    assert solver["fallbacks_by_kind"]["infeasible"] == 0
 
 
 def test_mpc_without_faults_has_no_fallbacks(twin) -> None:
