@@ -7,13 +7,13 @@ import pytest
 import scipy.sparse as sp
 
 from stewart_twin import registry
+from stewart_twin.analysis.horizon import Rows, solve_conic
 from stewart_twin.analysis.optimal import (
     OptimalSettings,
     OptimalWashout,
     linear_score,
     model_trajectory,
     score_bound,
-    solve_qp_ipm,
     trajectory_cost,
 )
 from stewart_twin.analysis.tuning import classical_commands
@@ -27,7 +27,7 @@ from tests.test_tuning import synthetic_cues
 DT = 0.01
 
 
-def test_ipm_matches_quadprog_on_random_qp() -> None:
+def test_conic_solver_matches_quadprog_on_random_qp() -> None:
     quadprog = pytest.importorskip("quadprog")
     rng = np.random.default_rng(0)
     n, me, mi = 30, 8, 40
@@ -38,8 +38,9 @@ def test_ipm_matches_quadprog_on_random_qp() -> None:
     b = rng.normal(size=me)
     g = rng.normal(size=(mi, n))
     h = rng.uniform(0.1, 1.0, mi) + g @ np.linalg.lstsq(a, b, rcond=None)[0]
-    res = solve_qp_ipm(sp.csc_matrix(p), c, sp.csc_matrix(a), b, sp.csc_matrix(g), h, tol=1e-10)
-    assert res.converged
+    rows = Rows(sp.csc_matrix(g), np.full(mi, -np.inf), h)
+    res = solve_conic(sp.csc_matrix(p), c, (sp.csc_matrix(a), b), rows, tol=1e-10)
+    assert res.solved
     # quadprog: min 0.5 x'Gx - a'x s.t. C'x >= b, first meq equalities
     x_qp = quadprog.solve_qp(p, -c, -np.vstack([-a, g]).T, -np.concatenate([-b, h]), meq=me)[0]
     assert np.max(np.abs(res.x - x_qp)) < 1e-6

@@ -12,13 +12,11 @@ Same model, same cost, same constraints as the MPC (imported, not copied):
 * model: :func:`~stewart_twin.washout.platform_model.platform_vestibular_model` (the platform's
   double integrators in series with the vestibular model, tilt through ``B_bar``), ZOH on a
   uniform grid of ``input_dt_s`` (default 0.05 s, the MPC's prediction step);
-* cost: the quadrature form documented in :mod:`stewart_twin.washout.qp`,
-  ``J = sum_k h [(y_k - r_k)' Q (y_k - r_k) + p_k' W_p p_k + v_k' W_v v_k + u_k' R u_k]``
-  (+ terminal weights) with the weights of :meth:`MPCParams.cost_weights`, plus the MPC's
-  jerk penalty ``sum w_jerk (u_k - u_{k-1})^2 / h`` (:meth:`MPCParams.jerk_weights`), and as
-  reference
-  ``r`` the perceived aircraft motion of :func:`~stewart_twin.washout.mpc.perceived_reference`
-  (computed at the washout rate, then sampled on the grid);
+* cost: the quadrature form of :mod:`stewart_twin.washout.qp` with the weights of
+  :meth:`MPCParams.cost_weights` and the jerk penalty of :meth:`MPCParams.jerk_weights`, built
+  by :class:`~stewart_twin.analysis.horizon.HorizonProblem`; as reference ``r`` the perceived
+  aircraft motion of :func:`~stewart_twin.washout.mpc.perceived_reference` (computed at the
+  washout rate, then sampled on the grid);
 * constraints at every grid point: Table 4 pose and rate boxes, Table 4 accelerations on the
   inputs, and the six rod lengths within ``[rod_min + margin, rod_max - margin]`` (eq 15,
   ``MPCParams.rod_margin_m``) linearised with the pose-rate Jacobian (eq 14) about the previous
@@ -30,9 +28,7 @@ Same model, same cost, same constraints as the MPC (imported, not copied):
 
 From the second solve on, the MPC's stopping envelope ``l + ldot |ldot_bar| / (2 a)`` within
 the rod band is added too (``a = rod_brake_acc_mps2``, ``ldot_bar`` of the previous iterate):
-the safety layer assumes every leg can still brake at that rate before the margin. (What cured
-the one replay the safety layer braked, bank_nose_high with 46-47 brake steps and score 0.87,
-was the fifth relinearisation, see :class:`OptimalSettings`; the envelope alone did not.)
+the safety layer assumes every leg can still brake at that rate before the margin.
 
 Not carried over: the MPC's yaw-frame inputs (surge and sway felt in the platform's yaw frame;
 here in the fixed frame, the same to first order in yaw, and Table 4 allows 26 deg,
@@ -40,14 +36,15 @@ cos 26 deg = 0.90).
 
 Solver
 ------
-A sparse primal-dual interior-point method (Mehrotra predictor-corrector) written here, with
-the KKT system factorised by SuperLU (:func:`scipy.sparse.linalg.splu`). Measured on a 60 s
-synthetic scenario at 0.05 s (1200 steps, 36 000 variables, 29 000 equalities, 58 000
-inequalities): 20 iterations, about 11 s, residuals 1e-11. OSQP 1.1 on the same problem at
-``eps 1e-6`` stopped at 20 000 iterations "solved inaccurate" after 50 s (at ``eps 1e-8``:
-200 000 iterations, 220 s, still inaccurate, states off by 1.7e-3): the cost is very flat in
-some input directions (see ``/work/shared/notes/qp-solvers.md``), which an interior-point
-method does not mind.
+Clarabel (sparse interior point, :func:`~stewart_twin.analysis.horizon.solve_conic`): the cost
+is very flat in some input directions, which an interior-point method does not mind (a
+first-order method such as OSQP does not reach accuracy on it).
+
+The score minimum
+-----------------
+:func:`score_bound` minimises the score itself instead of the MPC's cost: a sum of per-channel
+RMS norms of the linear-model perceived error, one second-order-cone program per
+linearisation of the rods on the same rows.
 
 Replay
 ------
@@ -59,16 +56,21 @@ replayed pose, rate and acceleration are the model's own trajectory, not an inte
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from stewart_twin.analysis.horizon import (
+    ConicSolution,
+    HorizonProblem,
+    Rows,
+    solve_conic,
+    stack_rows,
+)
 from stewart_twin.core.errors import ConvergenceError
 from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.core.limits import TABLE4, WorkspaceLimits
@@ -87,6 +89,8 @@ from stewart_twin.washout.platform_model import (
     N_STATES,
     POS,
     VEL,
+    PredictionGrid,
+    discretize_grid,
     linear_platform_cues,
     platform_vestibular_model,
 )
@@ -96,136 +100,7 @@ F64 = NDArray[np.float64]
 
 
 # --------------------------------------------------------------------------------------------
-# A sparse interior-point QP solver
-# --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class IPMResult:
-    """Result of :func:`solve_qp_ipm`.
-
-    Attributes
-    ----------
-    x : ndarray
-        Primal solution.
-    iterations : int
-    residual : float
-        Largest absolute KKT residual (dual, equality, inequality).
-    mu : float
-        Final complementarity ``s' lambda / m``.
-    converged : bool
-    """
-
-    x: F64
-    iterations: int
-    residual: float
-    mu: float
-    converged: bool
-
-
-def _newton_step(
-    lu: spla.SuperLU,
-    rd: F64,
-    rp: F64,
-    rg: F64,
-    s: F64,
-    lam: F64,
-    g: sp.spmatrix,
-    gt: sp.spmatrix,
-    n: int,
-    rc: F64,
-) -> tuple[F64, F64, F64, F64]:
-    """One Newton direction of the IPM for complementarity target ``rc`` (reduced KKT)."""
-    r1 = -rd + gt @ ((rc - lam * rg) / s)
-    sol = lu.solve(np.concatenate([r1, -rp]))
-    dx, dy = sol[:n], sol[n:]
-    ds = -rg - g @ dx
-    dl = (-rc - lam * ds) / s
-    return dx, dy, ds, dl
-
-
-def solve_qp_ipm(
-    p: sp.spmatrix,
-    c: F64,
-    a: sp.spmatrix,
-    b: F64,
-    g: sp.spmatrix,
-    h: F64,
-    tol: float = 1e-9,
-    max_iter: int = 100,
-) -> IPMResult:
-    """Minimise ``0.5 x' P x + c' x`` s.t. ``A x = b``, ``G x <= h`` (Mehrotra IPM, sparse).
-
-    Parameters
-    ----------
-    p : sparse (n, n)
-        Positive semidefinite Hessian (strictly convex on the null space of ``A``).
-    c : ndarray (n,)
-    a : sparse (m_e, n)
-        Equality rows (full row rank).
-    b : ndarray (m_e,)
-    g : sparse (m_i, n)
-        Inequality rows.
-    h : ndarray (m_i,)
-    tol : float
-        Stop when the residuals are below ``tol * max(1, |c|_inf, |h|_inf)`` and the mean
-        complementarity below ``tol``.
-    max_iter : int
-
-    Returns
-    -------
-    IPMResult
-    """
-    n, me, mi = p.shape[0], a.shape[0], g.shape[0]
-    x = np.zeros(n)
-    y = np.zeros(me)
-    s = np.maximum(h - g @ x, 1.0)
-    lam = np.ones(mi)
-    gt = g.T.tocsc()
-    at = a.T.tocsc()
-    p = p.tocsc()
-    reg = 1e-10
-    eye_n = sp.eye(n, format="csc")
-    neg_eye_m = -reg * sp.eye(me, format="csc")
-    scale = max(1.0, float(np.abs(c).max(initial=0.0)), float(np.abs(h).max(initial=0.0)))
-    res = math.inf
-    mu = math.inf
-    it = 0
-    for it in range(max_iter + 1):  # noqa: B007 - ``it`` is reported
-        rd = p @ x + c + at @ y + gt @ lam
-        rp = a @ x - b
-        rg = g @ x + s - h
-        mu = float(s @ lam) / mi
-        res = max(float(np.abs(rd).max()), float(np.abs(rp).max()), float(np.abs(rg).max()))
-        if res < tol * scale and mu < tol:
-            return IPMResult(x, it, res, mu, True)
-        if it == max_iter or not (math.isfinite(res) and math.isfinite(mu)):
-            break
-        w = lam / s
-        hess = p + gt @ sp.diags(w) @ g + reg * eye_n
-        kkt = sp.bmat([[hess, at], [a, neg_eye_m]], format="csc")
-        lu = spla.splu(kkt, permc_spec="COLAMD")
-
-        def max_step(v: F64, dv: F64) -> float:
-            neg = dv < 0.0
-            return min(1.0, float(np.min(-v[neg] / dv[neg]))) if np.any(neg) else 1.0
-
-        def newton(rc: F64) -> tuple[F64, F64, F64, F64]:
-            return _newton_step(lu, rd, rp, rg, s, lam, g, gt, n, rc)  # noqa: B023
-
-        dx, dy, ds, dl = newton(s * lam)  # affine (predictor) direction
-        a_aff = min(max_step(s, ds), max_step(lam, dl))
-        mu_aff = float((s + a_aff * ds) @ (lam + a_aff * dl)) / mi
-        sigma = (mu_aff / mu) ** 3
-        dx, dy, ds, dl = newton(s * lam + ds * dl - sigma * mu)  # corrector
-        step = 0.99 * min(max_step(s, ds), max_step(lam, dl))
-        x = x + step * dx
-        y = y + step * dy
-        s = s + step * ds
-        lam = lam + step * dl
-    return IPMResult(x, it, res, mu, False)
-
-
-# --------------------------------------------------------------------------------------------
-# The whole-scenario problem
+# Settings and result
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class OptimalSettings:
@@ -237,13 +112,11 @@ class OptimalSettings:
         Grid step (s): the acceleration is held over each step; a whole multiple of the washout
         period. Default 0.05 s (the MPC's prediction step).
     n_solves : int
-        Number of QP solves: the first linearises the rods about neutral, each further one
-        about the previous solution. Default 5: with 3, bank_nose_high's plan still missed its
-        0.04 m rod margin by 11 mm in the exact IK (the linearisation had not settled) and the
-        safety layer braked the replay (score 0.87); with 5 the margin holds (0.0398 m) and it
-        scores 0.53.
+        Number of solves: the first linearises the rods about neutral, each further one about
+        the previous solution. Default 5: fewer left the linearisation unsettled on
+        bank_nose_high (its exact-IK rod margin missed and the safety layer braked the replay).
     tol : float
-        Interior-point tolerance of the last solve (earlier ones use ``sqrt(tol)``-ish 1e-6).
+        Gap and feasibility tolerance of the last solve (earlier ones use 1e-6).
     max_iter : int
         Interior-point iteration cap per solve.
     """
@@ -287,7 +160,7 @@ class OptimalResult:
     reference : ndarray (N, 6)
         Perceived-reference deviation at grid points 1..N.
     cost : float
-        Value of the MPC cost (:func:`trajectory_cost`) of the solution.
+        Value of the MPC cost (:func:`trajectory_cost`, grid quadrature) of the solution.
     pose, vel, acc : ndarray (M, 6)
         Replay at the washout rate: row ``k`` is the command of washout step ``k`` (the state
         at ``t0 + (k + 1) dt``) and the acceleration held over ``[t_k, t_k + dt)``.
@@ -320,6 +193,27 @@ class OptimalResult:
     wall_s: float = 0.0
 
 
+# --------------------------------------------------------------------------------------------
+# The whole-scenario problem
+# --------------------------------------------------------------------------------------------
+def uniform_problem(
+    n: int,
+    h_s: float,
+    weights: CostWeights,
+    w_jerk: F64 | None = None,
+    move_of_interval: NDArray[np.int64] | None = None,
+    vestibular: VestibularModel | None = None,
+) -> HorizonProblem:
+    """The MPC's problem on a uniform grid of ``n`` intervals of ``h_s`` (one move each unless
+    ``move_of_interval`` says otherwise)."""
+    grid = PredictionGrid(
+        np.full(n, float(h_s)),
+        np.arange(n) if move_of_interval is None else move_of_interval,
+    )
+    steps = discretize_grid(platform_vestibular_model(vestibular or DEFAULT_MODEL), [h_s] * n)
+    return HorizonProblem(steps, grid, weights, w_jerk)
+
+
 def trajectory_cost(
     weights: CostWeights,
     h_s: float,
@@ -328,7 +222,7 @@ def trajectory_cost(
     reference: F64,
     w_jerk: F64 | None = None,
 ) -> float:
-    """The MPC's cost (quadrature form of :mod:`stewart_twin.washout.qp`) of a trajectory.
+    """The MPC's cost (:class:`~stewart_twin.analysis.horizon.HorizonProblem`) of a trajectory.
 
     Parameters
     ----------
@@ -345,31 +239,17 @@ def trajectory_cost(
     w_jerk : ndarray (6,), optional
         ``MPCParams.jerk_weights()``: adds ``sum w (u_k - u_{k-1})^2 / tau_k`` over the input
         changes, ``tau_k`` the time the previous input was held (from the start for the first
-        change, at least ``h_s``; ``u_{-1} = 0``):
-        the MPC's rectangle rule, independent of how finely a piecewise-constant input is
-        sampled.
+        change, at least ``h_s``; ``u_{-1} = 0``): the MPC's rectangle rule, independent of
+        how finely a piecewise-constant input is sampled (runs of equal inputs are one move).
 
     Returns
     -------
     float
     """
-    c = platform_vestibular_model(DEFAULT_MODEL).c
-    e = states @ c.T - reference
-    p, v = states[:, POS], states[:, VEL]
-    j = h_s * (
-        np.sum(e * e * weights.q)
-        + np.sum(p * p * weights.w_pos)
-        + np.sum(v * v * weights.w_vel)
-        + np.sum(inputs * inputs * weights.r)
-    )
-    j += float(np.sum(p[-1] ** 2 * weights.t_pos) + np.sum(v[-1] ** 2 * weights.t_vel))
-    if w_jerk is not None:
-        du = np.diff(np.vstack([np.zeros((1, inputs.shape[1])), inputs]), axis=0)
-        changes = np.flatnonzero(np.any(du != 0.0, axis=1))
-        held = np.diff(np.concatenate([[0], changes]))  # samples the previous input was held
-        tau = h_s * np.maximum(held, 1)
-        j += float(np.sum((du[changes] ** 2 * np.asarray(w_jerk)) / tau[:, None]))
-    return float(j)
+    u = np.asarray(inputs, dtype=float)
+    moves = np.concatenate([[0], np.cumsum(np.any(np.diff(u, axis=0) != 0.0, axis=1))])
+    prob = uniform_problem(u.shape[0], h_s, weights, w_jerk, moves.astype(np.int64))
+    return prob.cost(prob.stack(states, u), reference)
 
 
 def _reference_on_grid(
@@ -381,29 +261,151 @@ def _reference_on_grid(
     return r[idx]
 
 
-def _point_rows(pos: F64 | None, vel: F64 | None, nx: int, n_uv: int) -> sp.csc_matrix:
-    """Rows ``pos_k p_k + vel_k v_k`` at every grid point ``k``, zero on the inputs.
+def _grid_size(n_cmd: int, dt_s: float, st: OptimalSettings) -> tuple[int, int]:
+    """Washout periods per grid step ``m`` and grid points ``n`` covering ``n_cmd`` commands."""
+    m = int(round(st.input_dt_s / dt_s))
+    if m < 1 or abs(m * dt_s - st.input_dt_s) > 1e-9:
+        raise ValueError(f"input_dt_s {st.input_dt_s} is not a whole multiple of dt_s {dt_s}")
+    return m, int(math.ceil(n_cmd / m))  # grid points 1..n cover every command t0 + (k+1) dt
 
-    ``pos``, ``vel``: (n, 6, 6) blocks on the pose and pose-rate states of ``x_k`` (None: 0).
+
+def _constraint_rows(
+    prob: HorizonProblem,
+    z_prev: F64 | None,
+    prm: MPCParams,
+    limits: WorkspaceLimits,
+    geometry: StewartGeometry,
+) -> Rows:
+    """Every inequality row, rods linearised about ``z_prev`` (None: about neutral).
+
+    Table 4 boxes and accelerations; with ``prm.rods`` the rod band, the stopping envelope
+    (only about a previous iterate: its leg rates), the leg speeds and leg accelerations.
     """
-    n = (pos if pos is not None else vel).shape[0]
-    zero = np.zeros((n, 6, 6))
-    p, v = (zero if pos is None else pos), (zero if vel is None else vel)
-    blocks = [
-        sp.hstack([sp.csc_matrix(a), sp.csc_matrix(b), sp.csc_matrix((6, nx - 12))])
-        for a, b in zip(p, v, strict=True)
+    n = prob.n
+    pts = np.arange(n)
+    rows = [prob.box_rows(pts, limits), prob.input_rows(limits)]
+    if not prm.rods:
+        return stack_rows(rows)
+    xs = np.zeros((n, prob.nx)) if z_prev is None else prob.states(z_prev)
+    pbar, vbar = xs[:, POS], xs[:, VEL]
+    jac = pose_rate_jacobian(pbar, geometry)  # (n, 6, 6)
+    lo, hi = geometry.rod_min_m + prm.rod_margin_m, geometry.rod_max_m - prm.rod_margin_m
+    rows.append(prob.rod_rows(pts, pbar, geometry, lo, hi, jac=jac))
+    if prm.rod_brake_acc_mps2 is not None and z_prev is not None:
+        brake = np.abs(np.einsum("kij,kj->ki", jac, vbar)) / (2.0 * prm.rod_brake_acc_mps2)
+        rows.append(prob.rod_rows(pts, pbar, geometry, lo, hi, brake_s=brake, jac=jac))
+    if prm.leg_vel_max_mps is not None:
+        rows.append(prob.leg_rate_rows(pts, jac, prm.leg_vel_max_mps))
+    if prm.leg_acc_max_mps2 is not None:
+        # the legs accelerate by J(pose at the interval's start) u_k
+        jac0 = np.concatenate([pose_rate_jacobian(np.zeros((1, 6)), geometry), jac[:-1]])
+        rows.append(prob.leg_acc_rows(pts, jac0, prm.leg_acc_max_mps2))
+    return stack_rows(rows)
+
+
+def replay_matrices(prob: HorizonProblem, m: int, n_cmd: int, dt_s: float) -> sp.csr_matrix:
+    """Replay at the washout rate as a linear map of ``z``: rows ``[pose; vel; acc]`` (3, M, 6).
+
+    Washout step ``k`` commands the state at ``t_{k+1}`` inside grid interval ``k // m`` with
+    that interval's acceleration held: ``pose = p + v tau + u tau^2 / 2``, ``vel = v + u tau``,
+    ``acc = u`` (``p``, ``v`` at the interval's start; the first interval starts at rest).
+    Returns a (18 M, n_vars) matrix (pose rows, then vel rows, then acc rows, row-major).
+    """
+    k = np.arange(n_cmd)
+    blk = k // m
+    tau = ((k + 1) - blk * m) * dt_s
+    r6 = 6 * k[:, None] + np.arange(6)  # (M, 6) row of each replayed component
+    ucol = prob.u_cols(blk)[:, None] + np.arange(6)
+    has_x = blk >= 1
+    xcol = prob.x_cols(np.maximum(blk - 1, 0))[:, None] + np.arange(6)
+    t6 = np.broadcast_to(tau[:, None], (n_cmd, 6))
+    one = np.ones((n_cmd, 6))
+    hx = np.broadcast_to(has_x[:, None], (n_cmd, 6))
+    base = (0, 6 * n_cmd, 12 * n_cmd)
+    entries = [  # (row block, rows, cols, values, mask)
+        (base[0], r6, xcol[:, :] + POS.start, one, hx),
+        (base[0], r6, xcol + VEL.start, t6, hx),
+        (base[0], r6, ucol, 0.5 * t6 * t6, None),
+        (base[1], r6, xcol + VEL.start, one, hx),
+        (base[1], r6, ucol, t6, None),
+        (base[2], r6, ucol, one, None),
     ]
-    return sp.hstack([sp.block_diag(blocks), sp.csc_matrix((6 * n, n_uv))], format="csc")
+    rr, cc, vv = [], [], []
+    for b0, r, c, v, mask in entries:
+        sel = np.ones(r.shape, dtype=bool) if mask is None else mask
+        rr.append(b0 + r[sel])
+        cc.append(c[sel])
+        vv.append(v[sel])
+    return sp.csr_matrix(
+        (np.concatenate(vv), (np.concatenate(rr), np.concatenate(cc))),
+        shape=(18 * n_cmd, prob.n_vars),
+    )
 
 
-def _jerk_hessian(w_jerk: F64, n: int, h: float) -> sp.csc_matrix:
-    """Hessian (``0.5 z' P z`` convention) of the MPC's jerk cost on a uniform input grid.
+def _solve(
+    p: sp.spmatrix | None,
+    q: F64,
+    eq: tuple[sp.spmatrix, F64],
+    rows: Rows,
+    st: OptimalSettings,
+    last: bool,
+    what: str,
+    socs: tuple[tuple[sp.spmatrix, F64], ...] = (),
+    tol: float | None = None,
+) -> ConicSolution:
+    """One Clarabel solve; the last must reach ``tol`` (default ``st.tol``; else
+    :class:`ConvergenceError`), earlier ones 1e-6."""
+    tol = (st.tol if tol is None else tol) if last else 1e-6
+    res = solve_conic(p, q, eq, rows, socs, tol=tol, max_iter=st.max_iter)
+    if (last and not res.solved) or not np.all(np.isfinite(res.x)):
+        raise ConvergenceError(
+            f"{what}: Clarabel stopped with status {res.status} after {res.iterations} iterations"
+        )
+    return res
 
-    ``J = sum_k w (u_k - u_{k-1})^2 / h`` with ``u_{-1} = 0`` (the platform starts at rest), the
-    rectangle rule of ``integral w jerk^2 dt`` as in :func:`~stewart_twin.washout.qp.jerk_cost`.
-    """
-    d = sp.eye(n, format="csc") - sp.eye(n, k=-1, format="csc")
-    return sp.csc_matrix(sp.kron((2.0 / h) * (d.T @ d), sp.diags(np.asarray(w_jerk))))
+
+def _result(
+    prob: HorizonProblem,
+    z: F64,
+    ref: F64,
+    m: int,
+    n_cmd: int,
+    dt_s: float,
+    t0_s: float,
+    limits: WorkspaceLimits,
+    geometry: StewartGeometry,
+    iterations: list[int],
+    t_start: float,
+) -> OptimalResult:
+    """The replay of ``z`` at the washout rate and its exact-IK and Table 4 checks."""
+    pose, vel, acc = (replay_matrices(prob, m, n_cmd, dt_s) @ z).reshape(3, n_cmd, 6)
+    ll = leg_lengths(pose, geometry)
+    viol = max(0.0, float(geometry.rod_min_m - ll.min()), float(ll.max() - geometry.rod_max_m))
+    margin = float(min(ll.min() - geometry.rod_min_m, geometry.rod_max_m - ll.max()))
+    box = max(
+        0.0,
+        float(np.max(limits.pos_min - pose)),
+        float(np.max(pose - limits.pos_max)),
+        float(np.max(np.abs(vel) - limits.vel_max)),
+        float(np.max(np.abs(acc) - limits.acc_max)),
+    )
+    return OptimalResult(
+        dt_s=dt_s,
+        input_dt_s=prob.grid.intervals_s[0],
+        t0_s=t0_s,
+        states=np.vstack([np.zeros((1, prob.nx)), prob.states(z)]),
+        inputs=prob.inputs(z).copy(),
+        reference=ref,
+        cost=prob.cost(z, ref),
+        pose=pose,
+        vel=vel,
+        acc=acc,
+        rod_violation_m=viol,
+        rod_margin_used_m=margin,
+        box_violation=box,
+        ipm_iterations=tuple(iterations),
+        wall_s=time.perf_counter() - t_start,
+    )
 
 
 def solve_optimal(
@@ -436,148 +438,29 @@ def solve_optimal(
     Raises
     ------
     ConvergenceError
-        If the last interior-point solve does not converge.
+        If the last solve does not converge.
     """
     t_start = time.perf_counter()
     prm = params or MPCParams()
     st = settings or OptimalSettings()
     ves = vestibular or DEFAULT_MODEL
-    m = int(round(st.input_dt_s / dt_s))
-    if m < 1 or abs(m * dt_s - st.input_dt_s) > 1e-9:
-        raise ValueError(f"input_dt_s {st.input_dt_s} is not a whole multiple of dt_s {dt_s}")
+    m, n = _grid_size(len(cues), dt_s, st)
     h = m * dt_s
-    n_cmd = len(cues)
-    n = int(math.ceil(n_cmd / m))  # grid points 1..n cover every command time t0 + (k+1) dt
-    sysc = platform_vestibular_model(ves)
-    sysd = sysc.discretize(h)
-    w = prm.cost_weights(limits)
+    prob = uniform_problem(n, h, prm.cost_weights(limits), prm.jerk_weights(limits), None, ves)
     ref = _reference_on_grid(cues, dt_s, m, n, ves)
-    nx, nu = N_STATES, 6
-    n_xv, n_uv = nx * n, nu * n
-    # z = [x_1 .. x_n, u_0 .. u_{n-1}]
-    cmat = sysc.c
-    qx = cmat.T @ (w.q[:, None] * cmat)
-    qx[POS, POS] += np.diag(w.w_pos)
-    qx[VEL, VEL] += np.diag(w.w_vel)
-    blocks = [sp.csc_matrix(2.0 * h * qx)] * n
-    term = np.zeros((nx, nx))
-    term[POS, POS] = np.diag(w.t_pos)
-    term[VEL, VEL] = np.diag(w.t_vel)
-    p_x = sp.block_diag(blocks, format="csc") + sp.block_diag(
-        [sp.csc_matrix((nx, nx))] * (n - 1) + [sp.csc_matrix(2.0 * term)], format="csc"
-    )
-    p_u = sp.diags(np.tile(2.0 * h * w.r, n)) + _jerk_hessian(prm.jerk_weights(limits), n, h)
-    pmat = sp.block_diag([p_x, p_u], format="csc")
-    cvec = np.concatenate([(-2.0 * h * (ref * w.q) @ cmat).ravel(), np.zeros(n_uv)])
-    const = h * float(np.sum(ref * ref * w.q))
-    # dynamics: x_{k+1} - A x_k - B u_k = 0, x_0 = 0
-    a_x = sp.eye(n_xv, format="csc") - sp.kron(sp.eye(n, k=-1), sp.csc_matrix(sysd.a))
-    a_u = -sp.kron(sp.eye(n), sp.csc_matrix(sysd.b))
-    a_eq = sp.hstack([a_x, a_u], format="csc")
-    b_eq = np.zeros(n_xv)
-    # boxes: pose and rate at points 1..n, acceleration on every input
-    sel = sp.hstack([sp.eye(12), sp.csc_matrix((12, nx - 12))])
-    g_box = sp.hstack([sp.kron(sp.eye(n), sel), sp.csc_matrix((12 * n, n_uv))])
-    box_hi = np.tile(np.concatenate([limits.pos_max, limits.vel_max]), n)
-    box_lo = np.tile(np.concatenate([limits.pos_min, -limits.vel_max]), n)
-    g_acc = sp.hstack([sp.csc_matrix((n_uv, n_xv)), sp.eye(n_uv)])
-    acc_hi = np.tile(limits.acc_max, n)
-    lo_rod = geometry.rod_min_m + prm.rod_margin_m if prm.rods else None
-    hi_rod = geometry.rod_max_m - prm.rod_margin_m if prm.rods else None
-    pbar = np.zeros((n, 6))
-    vbar = np.zeros((n, 6))
+    q, _ = prob.gradient(ref)
+    eq = prob.dynamics(np.zeros(prob.nx))
+    z: F64 | None = None
     iters: list[int] = []
-    z = np.zeros(n_xv + n_uv)
-    for solve in range(st.n_solves if prm.rods else 1):
-        rows = [g_box, -g_box, g_acc, -g_acc]
-        rhs = [box_hi, -box_lo, acc_hi, acc_hi]
-        if prm.rods:
-            jac = pose_rate_jacobian(pbar, geometry)  # (n, 6, 6)
-            lbar = leg_lengths(pbar, geometry)
-            off = (lbar - np.einsum("kij,kj->ki", jac, pbar)).ravel()
-            g_rod = _point_rows(jac, None, nx, n_uv)
-            rows += [g_rod, -g_rod]
-            rhs += [hi_rod - off, off - lo_rod]
-            if prm.rod_brake_acc_mps2 is not None and solve > 0:
-                # the MPC's stopping envelope: l + ldot |ldot_bar| / (2 a) inside the band, so
-                # every leg can still brake at rod_brake_acc before the margin (as the safety
-                # layer assumes); |ldot_bar| from the previous iterate
-                c_env = np.abs(np.einsum("kij,kj->ki", jac, vbar)) / (2.0 * prm.rod_brake_acc_mps2)
-                g_env = _point_rows(jac, c_env[:, :, None] * jac, nx, n_uv)
-                rows += [g_env, -g_env]
-                rhs += [hi_rod - off, off - lo_rod]
-            # leg speed |J(pbar_k) v_k| and leg acceleration |J(pose at the move's start) u_k|,
-            # as the MPC's leg rows (there over its first 0.5 s, here at every point)
-            if prm.leg_vel_max_mps is not None:
-                g_lv = _point_rows(None, jac, nx, n_uv)
-                rows += [g_lv, -g_lv]
-                rhs += [np.full(6 * n, prm.leg_vel_max_mps)] * 2
-            if prm.leg_acc_max_mps2 is not None:
-                jac0 = np.concatenate([pose_rate_jacobian(np.zeros((1, 6)), geometry), jac[:-1]])
-                g_la = sp.hstack(
-                    [sp.csc_matrix((6 * n, n_xv)), sp.block_diag([sp.csc_matrix(j) for j in jac0])]
-                )
-                rows += [g_la, -g_la]
-                rhs += [np.full(6 * n, prm.leg_acc_max_mps2)] * 2
-        gmat = sp.vstack(rows, format="csc")
-        hvec = np.concatenate(rhs)
-        last = solve == (st.n_solves - 1) or not prm.rods
-        res = solve_qp_ipm(
-            pmat,
-            cvec,
-            a_eq,
-            b_eq,
-            gmat,
-            hvec,
-            tol=st.tol if last else 1e-6,
-            max_iter=st.max_iter,
-        )
+    n_solves = st.n_solves if prm.rods else 1
+    for i in range(n_solves):
+        rows = _constraint_rows(prob, z, prm, limits, geometry)
+        res = _solve(prob.hessian, q, eq, rows, st, i == n_solves - 1, f"optimal bound {cues.name}")
         iters.append(res.iterations)
-        if last and not res.converged:
-            raise ConvergenceError(
-                f"optimal bound for {cues.name}: interior point did not converge in "
-                f"{res.iterations} iterations (residual {res.residual:.2e}, mu {res.mu:.2e})"
-            )
         z = res.x
-        pbar = z[:n_xv].reshape(n, nx)[:, POS].copy()
-        vbar = z[:n_xv].reshape(n, nx)[:, VEL].copy()
-    xs = np.vstack([np.zeros((1, nx)), z[:n_xv].reshape(n, nx)])
-    us = z[n_xv:].reshape(n, nu)
-    cost = float(0.5 * z @ (pmat @ z) + cvec @ z + const)
-    # replay at the washout rate (exact quadratic between grid points)
-    k = np.arange(n_cmd)
-    blk = (k + 1 - 1) // m  # interval holding [t_k, t_k + dt)
-    tau = ((k + 1) - blk * m) * dt_s  # time of t_{k+1} after the block start
-    p0, v0, u = xs[blk][:, POS], xs[blk][:, VEL], us[blk]
-    pose = p0 + v0 * tau[:, None] + 0.5 * u * (tau * tau)[:, None]
-    vel = v0 + u * tau[:, None]
-    acc = u.copy()
-    ll = leg_lengths(pose, geometry)
-    viol = max(0.0, float(geometry.rod_min_m - ll.min()), float(ll.max() - geometry.rod_max_m))
-    margin = float(min(ll.min() - geometry.rod_min_m, geometry.rod_max_m - ll.max()))
-    box = max(
-        0.0,
-        float(np.max(limits.pos_min - pose)),
-        float(np.max(pose - limits.pos_max)),
-        float(np.max(np.abs(vel) - limits.vel_max)),
-        float(np.max(np.abs(acc) - limits.acc_max)),
-    )
-    return OptimalResult(
-        dt_s=dt_s,
-        input_dt_s=h,
-        t0_s=float(cues.t_s[0]),
-        states=xs,
-        inputs=us,
-        reference=ref,
-        cost=cost,
-        pose=pose,
-        vel=vel,
-        acc=acc,
-        rod_violation_m=viol,
-        rod_margin_used_m=margin,
-        box_violation=box,
-        ipm_iterations=tuple(iters),
-        wall_s=time.perf_counter() - t_start,
+    assert z is not None
+    return _result(
+        prob, z, ref, m, len(cues), dt_s, float(cues.t_s[0]), limits, geometry, iters, t_start
     )
 
 
@@ -654,84 +537,144 @@ class ScoreBound:
         Its per-channel terms (surge ... yaw).
     result : OptimalResult
         The trajectory that reaches it (replay it with ``OptimalWashout(cues, result=...)``).
-    q : tuple of float
-        The perceived-error weights (``MPCParams.q`` units) of that solve.
     history : tuple of float
-        Score after each re-weighting.
+        Score after each linearisation of the rods.
     """
 
     score: float
     terms: F64
     result: OptimalResult
-    q: tuple[float, ...]
     history: tuple[float, ...]
+
+
+def _score_cones(
+    prob: HorizonProblem, cues: AircraftCues, m: int, dt_s: float
+) -> tuple[tuple[sp.csr_matrix, F64], ...]:
+    """The score's terms as second-order cones on ``[z, t]``.
+
+    ``t`` (6): ``t_i >= rms_i / scale_i``, channel ``i``'s score term, as the cone
+    ``(t_i, e_i / (scale_i sqrt(M)))`` over the perceived error at every washout sample ``j``:
+    the model's perceived output at ``t0 + j dt`` (inside grid interval ``(j - 1) // m``, from
+    its start state and held input; sample 0 at rest) minus the perceived aircraft motion.
+
+    Returns
+    -------
+    tuple of (A_i, b_i)
+        Six cones, ``b_i - A_i [z, t]`` in the cone.
+    """
+    from stewart_twin.perception.scoring import perceived_rest, score_scales
+    from stewart_twin.perception.vestibular import perceive
+
+    n_cmd = len(cues)
+    ref = perceive(cues.f_mps2, cues.omega_rad_s, dt_s).all6
+    rest = perceived_rest()
+    scale = score_scales(np.sqrt(np.mean((ref - rest) ** 2, axis=0)))
+    sysc = platform_vestibular_model(DEFAULT_MODEL)
+    c_phi = np.zeros((m + 1, 6, prob.nx))
+    c_gam = np.zeros((m + 1, 6, prob.nu))
+    for r in range(1, m + 1):
+        d = sysc.discretize(r * dt_s)
+        c_phi[r], c_gam[r] = sysc.c @ d.a, sysc.c @ d.b
+    j = np.arange(1, n_cmd)
+    blk = (j - 1) // m
+    r = j - blk * m
+    y_x = prob.block_rows(prob.x_cols(np.maximum(blk - 1, 0)), c_phi[r] * (blk >= 1)[:, None, None])
+    y_u = prob.block_rows(prob.u_cols(blk), c_gam[r])
+    y = sp.vstack([sp.csr_matrix((6, prob.n_vars)), y_x + y_u], format="csr")
+    w = 1.0 / (scale * math.sqrt(n_cmd))
+    nv = prob.n_vars
+    cones = []
+    for i in range(6):
+        t_row = sp.csr_matrix(([-1.0], ([0], [nv + i])), shape=(1, nv + 6))
+        e_rows = sp.hstack([y[i::6], sp.csr_matrix((n_cmd, 6))])
+        cones.append(
+            (
+                sp.vstack([t_row, -w[i] * e_rows], format="csr"),
+                np.concatenate([[0.0], w[i] * (rest[i] - ref[:, i])]),
+            )
+        )
+    return tuple(cones)
+
+
+SOCP_TOL = 1e-7
+"""Gap and feasibility tolerance of the score minimum's last solve (on a score of order 0.1-1)."""
 
 
 def score_bound(
     cues: AircraftCues,
     params: MPCParams | None = None,
     dt_s: float = 0.01,
-    iterations: int = 6,
+    iterations: int | None = None,
     settings: OptimalSettings | None = None,
+    limits: WorkspaceLimits = TABLE4,
+    geometry: StewartGeometry = GEOMETRY,
 ) -> ScoreBound:
     """Minimise the *score* itself over the whole scenario, future known, MPC constraints.
 
-    The score is a weighted sum of per-channel RMS errors, ``sum_i rms_i / (6 s_i)``: a sum of
-    norms of the (linear) error trajectories, so convex in the trajectory. It is minimised by
-    iteratively re-weighted least squares on :func:`solve_optimal`: each pass weights channel
-    ``i``'s squared error by ``1 / (s_i rms_i)`` of the previous pass (the score's own slope),
-    with the MPC's washout, effort and jerk weights shrunk to 1 % so they barely bias it. The
-    constraints are the MPC's (Table 4, rods, leg speed and acceleration), on the 0.05 s grid of
-    :class:`OptimalSettings`. Whatever a washout does, causal or not, in this linear model and
-    on this grid it cannot score below the minimum; the returned value is an upper estimate of
-    that minimum (IRLS stops after ``iterations`` passes; the best pass is returned).
+    The score is the mean of per-channel RMS errors over their scales, ``mean_i rms_i / s_i``:
+    a sum of norms of linear functions of the trajectory, so the minimum per linearisation of
+    the rods is one second-order-cone program (:func:`_score_cones`: the model's perceived
+    motion at every washout sample, the constraints of :func:`solve_optimal` on its grid). The
+    cones see the model's continuous perception at the sample times; the reported score is
+    :func:`linear_score` of the replay (the loop's discrete sampling), which differs from the
+    cones' value by that sampling only. Whatever a washout does, causal or not, in this linear
+    model and on this grid it cannot score appreciably below the minimum.
 
     Parameters
     ----------
     cues : AircraftCues
     params : MPCParams, optional
-        Constraints and starting weights (default: the MPC's).
+        Constraints (default: the MPC's); the reported cost uses its weights.
     dt_s : float
         Washout period of the replay (s).
-    iterations : int
-        Re-weighting passes after the first solve (>= 0).
+    iterations : int, optional
+        Re-linearisations of the rods after the first solve (>= 0); default
+        ``settings.n_solves - 1``.
     settings : OptimalSettings, optional
+    limits, geometry
+        As for the MPC.
 
     Returns
     -------
     ScoreBound
+        The best linearisation's trajectory among those within the exact-IK rod limits (the
+        last one if none is).
     """
-    from stewart_twin.perception.scoring import perceived_rest, score_scales
-    from stewart_twin.perception.vestibular import TABLE1, perceive
-
-    if iterations < 0:
+    t_start = time.perf_counter()
+    st = settings or OptimalSettings()
+    n_lin = st.n_solves if iterations is None else int(iterations) + 1
+    if n_lin < 1:
         raise ValueError(f"iterations must be >= 0, got {iterations}")
     prm = params or MPCParams()
-    shrink = 0.01
-    prm = dataclasses.replace(
-        prm,
-        r=tuple(shrink * x for x in prm.r),
-        w_pos=tuple(shrink * x for x in prm.w_pos),
-        w_vel=tuple(shrink * x for x in prm.w_vel),
-        w_jerk=tuple(shrink * x for x in prm.w_jerk),
-    )
-    ref = perceive(cues.f_mps2, cues.omega_rad_s, dt_s).all6
-    thr = TABLE1.all6
-    scale = score_scales(np.sqrt(np.mean((ref - perceived_rest()) ** 2, axis=0)))
-    q_sum = float(np.sum(prm.q))
+    m, n = _grid_size(len(cues), dt_s, st)
+    prob = uniform_problem(n, m * dt_s, prm.cost_weights(limits), prm.jerk_weights(limits))
+    ref = _reference_on_grid(cues, dt_s, m, n, DEFAULT_MODEL)
+    cones = _score_cones(prob, cues, m, dt_s)
+    a_dyn, b_dyn = prob.dynamics(np.zeros(prob.nx))
+    eq = (sp.hstack([a_dyn, sp.csr_matrix((a_dyn.shape[0], 6))], format="csc"), b_dyn)
+    q = np.zeros(prob.n_vars + 6)
+    q[-6:] = 1.0 / 6.0
+    z: F64 | None = None
     best: ScoreBound | None = None
     history: list[float] = []
-    for _ in range(iterations + 1):
-        res = solve_optimal(cues, prm, dt_s, settings)
-        sc, terms = linear_score(cues, res.pose, res.vel, res.acc, dt_s)
+    iters: list[int] = []
+    for i in range(n_lin):
+        rows = _constraint_rows(prob, z, prm, limits, geometry)
+        rows = Rows(sp.hstack([rows.g, sp.csr_matrix((rows.g.shape[0], 6))]), rows.lo, rows.hi)
+        res = _solve(
+            None, q, eq, rows, st, i == n_lin - 1, f"score bound {cues.name}", cones, SOCP_TOL
+        )
+        iters.append(res.iterations)
+        z = res.x[: prob.n_vars]
+        r = _result(prob, z, ref, m, len(cues), dt_s, float(cues.t_s[0]), limits, geometry,
+                    iters, t_start)  # fmt: skip
+        sc, terms = linear_score(cues, r.pose, r.vel, r.acc, dt_s)
         history.append(sc)
-        if best is None or sc < best.score:
-            best = ScoreBound(sc, terms, res, prm.q, ())
-        # the score's slope in each channel's squared error, in MPCParams.q units (thresholds)
-        q = thr**2 / (scale**2 * np.maximum(terms, 1e-3))
-        prm = dataclasses.replace(prm, q=tuple(float(x) for x in q * (q_sum / np.sum(q))))
+        ok = r.rod_violation_m == 0.0
+        if best is None or (ok and (sc < best.score or best.result.rod_violation_m > 0.0)):
+            best = ScoreBound(sc, terms, r, ())
     assert best is not None
-    return dataclasses.replace(best, history=tuple(history))
+    return ScoreBound(best.score, best.terms, best.result, tuple(history))
 
 
 # --------------------------------------------------------------------------------------------
