@@ -21,7 +21,7 @@ from stewart_twin.washout.platform_model import (
     platform_vestibular_model,
     simulate,
 )
-from stewart_twin.washout.qp import DaqpBackend, QPResult, QpsolversBackend, RodRows
+from stewart_twin.washout.qp import DaqpBackend, QPResult, RodRows
 
 DT = 0.01
 
@@ -393,17 +393,12 @@ class Recorder(DaqpBackend):
         return super().solve(h, f, a, bl, bu, lb, ub, a_changed, a_static_rows, **kw)
 
 
-def test_backends_agree_on_the_applied_input() -> None:
+def _backends_agree_on_the_applied_input(backends) -> None:
     rec = Recorder()
     run(MPCWashout(backend=rec), violent_cue, 300)
     qps = rec.qps[50::25]
     ref = None
-    for backend in (
-        DaqpBackend(),
-        DaqpBackend(ldp=False),
-        DaqpBackend(warm=False),
-        QpsolversBackend("quadprog"),
-    ):
+    for backend in backends:
         xs = []
         for k, (h, f, a, bl, bu, lb, ub) in enumerate(qps):
             res = backend.solve(h, f, a, bl, bu, lb, ub, k > 0, 0)
@@ -416,6 +411,20 @@ def test_backends_agree_on_the_applied_input() -> None:
         # Same applied first input (not only the same objective) to 1e-6 of the Table 4 range
         # (needs DAQP primal_tol 1e-9: at 1e-6 the flat directions moved it by 1e-3).
         assert np.max(np.abs(xs - ref) / TABLE4.acc_max) < 1e-6, backend.name
+
+
+def test_backends_agree_on_the_applied_input() -> None:
+    _backends_agree_on_the_applied_input(
+        (DaqpBackend(), DaqpBackend(ldp=False), DaqpBackend(warm=False))
+    )
+
+
+def test_quadprog_agrees_with_daqp_on_the_applied_input() -> None:
+    pytest.importorskip("qpsolvers")
+    pytest.importorskip("quadprog")
+    from tools.qp_compare import QpsolversBackend
+
+    _backends_agree_on_the_applied_input((DaqpBackend(), QpsolversBackend("quadprog")))
 
 
 def test_preview_not_worse_than_causal_on_a_step() -> None:

@@ -8,8 +8,9 @@ Usage::
 1. The default :class:`MPCWashout` over a 60 s FAA scenario (``bank_nose_high``, 50 s flown,
    padded to 60 s by holding its last sample): whole-step wall time (update + solve +
    extract) median / p95 / p99 / max, backend time, iterations, fallbacks, violations.
-2. A table across solvers and horizons, condensed (every backend of ``qp.py``) and sparse
-   (OSQP native on :class:`SparseQP`), over a window of the same scenario. One-shot qpsolvers
+2. A table across solvers and horizons, condensed (DAQP and the comparison backends of
+   ``tools/qp_compare.py``, ``bench`` extra) and sparse (OSQP native on
+   ``qp_compare.SparseQP``), over a window of the same scenario. One-shot qpsolvers
    paths rebuild everything each call (10-25 ms per step): they get a shorter window.
 
 The machine is shared (2 cores, several other processes): quote medians, and repeat.
@@ -22,11 +23,12 @@ import dataclasses
 import time
 
 import numpy as np
+from qp_compare import OsqpBackend, QpsolversBackend, SparseQP
 
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
 from stewart_twin.washout.mpc import MPCParams, MPCWashout, cue_deviation
-from stewart_twin.washout.qp import DaqpBackend, OsqpBackend, QpsolversBackend, SparseQP
+from stewart_twin.washout.qp import DaqpBackend
 
 DT = 0.01
 

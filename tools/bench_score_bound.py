@@ -2,7 +2,8 @@
 
 For each scenario: the linear-model score of the MPC-cost optimum
 (:func:`~stewart_twin.analysis.optimal.solve_optimal`) and of the score minimum
-(:func:`~stewart_twin.analysis.optimal.score_bound`, IRLS), their per-channel terms, and the
+(:func:`~stewart_twin.analysis.optimal.score_bound`, one SOCP per rod linearisation), their
+per-channel terms, solve times, and the
 score-minimum trajectory replayed through the MuJoCo twin. With ``--targets`` it prints each
 target score (e.g. 0.8 x the classical washout's) against the minimum.
 
@@ -25,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenarios", nargs="*")
-    ap.add_argument("--iterations", type=int, default=4)
+    ap.add_argument("--iterations", type=int, default=4, help="rod re-linearisations")
     ap.add_argument("--no-twin", action="store_true", help="skip the MuJoCo replay")
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args()
@@ -46,14 +47,16 @@ def main() -> int:
         cues = scenario_cues(resolve_scenario(scen), dt_s=dt)
         opt = solve_optimal(cues, dt_s=dt)
         s_opt, t_opt = linear_score(cues, opt.pose, opt.vel, opt.acc, dt)
+        t1 = time.perf_counter()
         b = score_bound(cues, dt_s=dt, iterations=a.iterations)
+        t_sb = time.perf_counter() - t1
         row = {
             "optimal_mpc_cost_linear": s_opt,
             "optimal_terms": [float(x) for x in t_opt],
             "score_min_linear": b.score,
             "score_min_terms": [float(x) for x in b.terms],
-            "irls_history": list(b.history),
-            "q": list(b.q),
+            "history": list(b.history),
+            "score_min_solve_s": t_sb,
         }
         if not a.no_twin:
             res = run_closed_loop(

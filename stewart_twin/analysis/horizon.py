@@ -94,6 +94,7 @@ class HorizonProblem:
         self.n_x_vars = self.nx * self.n
         self.n_vars = self.n_x_vars + self.nu * self.n
         self.hessian = self._hessian()
+        self._a_eq: sp.csc_matrix | None = None
 
     # -- indexing ------------------------------------------------------------------------------
     def x_cols(self, points: I64) -> I64:
@@ -186,15 +187,23 @@ class HorizonProblem:
 
     # -- equalities --------------------------------------------------------------------------
     def dynamics(self, x0: F64) -> tuple[sp.csc_matrix, F64]:
-        """``x_{k+1} = A_k x_k + B_k u_k`` from ``x0`` and the move links, as ``A_eq z = b_eq``."""
+        """``x_{k+1} = A_k x_k + B_k u_k`` from ``x0`` and the move links, as ``A_eq z = b_eq``.
+
+        ``A_eq`` does not depend on ``x0`` (built once); ``b_eq`` does.
+        """
+        if self._a_eq is None:
+            self._a_eq = self._dynamics_matrix()
+        b_eq = np.zeros(self._a_eq.shape[0])
+        b_eq[: self.nx] = self.steps[0].a @ np.asarray(x0, dtype=float)
+        return self._a_eq, b_eq
+
+    def _dynamics_matrix(self) -> sp.csc_matrix:
         nx, nu = self.nx, self.nu
         eye = sp.eye(self.n_x_vars, format="csr")
         sub = sp.block_diag([sp.csr_matrix(s.a) for s in self.steps[1:]], format="csr")
         shift = sp.bmat([[None, sp.csr_matrix((nx, nx))], [sub, None]], format="csr")
         bb = sp.block_diag([sp.csr_matrix(s.b) for s in self.steps], format="csr")
         dyn = sp.hstack([eye - shift, -bb])
-        b_eq = np.zeros(self.n_x_vars)
-        b_eq[:nx] = self.steps[0].a @ np.asarray(x0, dtype=float)
         links = np.flatnonzero(np.diff(self.grid.move_of_interval) == 0) + 1
         if links.size:
             cur = self.u_cols(links)[:, None] + np.arange(nu)
@@ -207,8 +216,7 @@ class HorizonProblem:
                 shape=(rows.size, self.n_vars),
             )
             dyn = sp.vstack([dyn, lk])
-            b_eq = np.concatenate([b_eq, np.zeros(rows.size)])
-        return sp.csc_matrix(dyn), b_eq
+        return sp.csc_matrix(dyn)
 
     # -- inequality rows ---------------------------------------------------------------------
     def box_rows(self, points: I64, limits: WorkspaceLimits) -> Rows:

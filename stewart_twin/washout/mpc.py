@@ -238,8 +238,8 @@ class MPCParams:
         0.5 s (a held rate would predict an ever-growing attitude whose tilt the platform would
         have to cancel, making every rotational cue look expensive).
     solver : str
-        ``"daqp"`` (native workspace, warm) or any :func:`~stewart_twin.washout.qp.make_backend`
-        name (``"osqp"``, ``"quadprog"``, ``"qpsolvers:daqp"``, ...).
+        ``"daqp"`` (native workspace, warm) or ``"daqp-cold"``
+        (:func:`~stewart_twin.washout.qp.make_backend`); other solvers are passed as a backend.
     time_budget_s : float or None
         A solve longer than this (wall clock) counts as an overrun and is discarded (fallback).
         Default ``None`` (off) so simulated runs are bit-identical whatever the machine load;
