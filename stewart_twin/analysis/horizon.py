@@ -117,19 +117,17 @@ class HorizonProblem:
         """``z`` of a trajectory (inverse of :meth:`states` and :meth:`inputs`)."""
         return np.concatenate([np.ravel(states), np.ravel(inputs)])
 
-    def block_rows(self, cols: I64, blocks: F64, n_cols: int | None = None) -> sp.csc_matrix:
-        """Rows (K r, n_cols): block ``k`` (r, w) of ``blocks`` (K, r, w) at columns ``cols[k]..``.
+    def block_rows(self, cols: I64, blocks: F64) -> sp.csc_matrix:
+        """Rows (K r, n_vars): block ``k`` (r, w) of ``blocks`` (K, r, w) at columns ``cols[k]..``.
 
         Every entry of the blocks is kept (zeros included): a fixed sparsity pattern.
-        ``n_cols`` defaults to ``n_vars`` (more: variables appended after ``z``).
         """
         k, r, w = blocks.shape
-        n_cols = self.n_vars if n_cols is None else n_cols
         rows = np.broadcast_to(np.arange(k * r).reshape(k, r, 1), (k, r, w))
         cols2 = np.asarray(cols, dtype=np.int64)[:, None, None] + np.arange(w)[None, None, :]
         cols2 = np.broadcast_to(cols2, (k, r, w))
         return sp.coo_matrix(
-            (blocks.ravel(), (rows.ravel(), cols2.ravel())), shape=(k * r, n_cols)
+            (blocks.ravel(), (rows.ravel(), cols2.ravel())), shape=(k * r, self.n_vars)
         ).tocsc()
 
     # -- cost ------------------------------------------------------------------------------------
@@ -323,7 +321,6 @@ def solve_conic(
     socs: Sequence[tuple[sp.spmatrix, F64]] = (),
     tol: float | None = None,
     max_iter: int = 200,
-    kkt_solver: str | None = None,
 ) -> ConicSolution:
     """Minimise ``0.5 x' P x + q' x`` s.t. ``A x = b``, ``lo <= G x <= hi``, ``b_i - A_i x`` in a
     second-order cone ``||s[1:]|| <= s[0]`` for each ``(A_i, b_i)`` of ``socs`` (Clarabel).
@@ -331,8 +328,7 @@ def solve_conic(
     Infinite bounds in ``lo``, ``hi`` drop that side of the row.
 
     ``tol``: Clarabel's gap and feasibility tolerances (None: its defaults). ``P`` (None: 0)
-    may be given whole; its upper triangle is used. ``kkt_solver``: Clarabel's
-    ``direct_solve_method`` (None: its default).
+    may be given whole; its upper triangle is used.
     """
     n = q.size
     a_eq, b_eq = eq
@@ -347,8 +343,6 @@ def solve_conic(
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     settings.max_iter = int(max_iter)
-    if kkt_solver is not None:
-        settings.direct_solve_method = kkt_solver
     if tol is not None:
         settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = float(tol)
     sol = clarabel.DefaultSolver(pu, np.asarray(q, dtype=float), a, b, cones, settings).solve()

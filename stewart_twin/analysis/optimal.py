@@ -352,12 +352,11 @@ def _solve(
     what: str,
     socs: tuple[tuple[sp.spmatrix, F64], ...] = (),
     tol: float | None = None,
-    kkt_solver: str | None = None,
 ) -> ConicSolution:
     """One Clarabel solve; the last must reach ``tol`` (default ``st.tol``; else
     :class:`ConvergenceError`), earlier ones 1e-6."""
     tol = (st.tol if tol is None else tol) if last else 1e-6
-    res = solve_conic(p, q, eq, rows, socs, tol, st.max_iter, kkt_solver)
+    res = solve_conic(p, q, eq, rows, socs, tol=tol, max_iter=st.max_iter)
     if (last and not res.solved) or not np.all(np.isfinite(res.x)):
         raise ConvergenceError(
             f"{what}: Clarabel stopped with status {res.status} after {res.iterations} iterations"
@@ -548,114 +547,57 @@ class ScoreBound:
     history: tuple[float, ...]
 
 
-def _cue_gains() -> tuple[F64, F64, F64]:
-    """Vestibular input (specific force deviation from 1 g, rate; 6) per unit pose, pose rate
-    and acceleration command, as :func:`linear_perceived` forms it (three (6, 6) matrices)."""
-    eye, zero = np.eye(6), np.zeros((6, 6))
-    out = []
-    for args in ((eye, zero, zero), (zero, eye, zero), (zero, zero, eye)):
-        f, w = linear_platform_cues(*args)
-        f[:, 2] += GRAVITY_MPS2
-        out.append(np.hstack([f, w]).T)
-    return out[0], out[1], out[2]
-
-
-def _fine_perception(m: int, dt_s: float) -> tuple[F64, ...]:
-    """The perception of :func:`linear_perceived` inside one grid interval, in closed form.
-
-    With ``sigma_b`` the vestibular state at washout sample ``b m + 1``, ``xb = [p_b, v_b]``
-    the grid state at the interval's start and ``u_b`` its input, sample ``b m + r``
-    (``r = 1..m``) perceives ``y = Ys[r] sigma_b + Yx[r] xb + Yu[r] u_b``, and
-    ``sigma_{b+1} = Ss sigma_b + Sx xb + Su u_b``. Returns ``Ys, Yx, Yu, Ss, Sx, Su``.
-    """
-    ves = DEFAULT_MODEL.ss.discretize(dt_s)
-    ns = ves.a.shape[0]
-    gp, gv, ga = _cue_gains()
-    # vestibular input of sample b m + i: command b m + i - 1, held i dt into the interval
-    kx = [np.hstack([gp, gp * i * dt_s + gv]) for i in range(m + 1)]
-    ku = [0.5 * (i * dt_s) ** 2 * gp + i * dt_s * gv + ga for i in range(m + 1)]
-    ys, yx, yu = np.zeros((m + 1, 6, ns)), np.zeros((m + 1, 6, 12)), np.zeros((m + 1, 6, 6))
-    a_pow = np.eye(ns)  # A^(r-1)
-    sx, su = np.zeros((ns, 12)), np.zeros((ns, 6))  # state part driven by samples < r
-    for r in range(1, m + 1):
-        ys[r] = ves.c @ a_pow
-        yx[r] = ves.c @ sx + ves.d @ kx[r]
-        yu[r] = ves.c @ su + ves.d @ ku[r]
-        sx = ves.a @ sx + ves.b @ kx[r]
-        su = ves.a @ su + ves.b @ ku[r]
-        a_pow = ves.a @ a_pow
-    return ys, yx, yu, a_pow, sx, su
-
-
 def _score_cones(
     prob: HorizonProblem, cues: AircraftCues, m: int, dt_s: float
-) -> tuple[tuple[sp.csc_matrix, F64], tuple[tuple[sp.csc_matrix, F64], ...]]:
-    """The score's terms as second-order cones on ``[z, sigma, t]``.
+) -> tuple[tuple[sp.csr_matrix, F64], ...]:
+    """The score's terms as second-order cones on ``[z, t]``.
 
-    ``sigma`` (12 (n - 1)): the vestibular states of :func:`linear_perceived` at the first
-    washout sample of grid intervals 1..n-1 (:func:`_fine_perception`; zero for interval 0),
-    tied to ``z`` by equality rows; ``t`` (6): ``t_i >= rms_i / scale_i``, channel ``i``'s
-    score term, as the cone ``(t_i, e_i / (scale_i sqrt(M)))`` over the perceived error
-    ``e_i`` of every washout sample.
+    ``t`` (6): ``t_i >= rms_i / scale_i``, channel ``i``'s score term, as the cone
+    ``(t_i, e_i / (scale_i sqrt(M)))`` over the perceived error at every washout sample ``j``:
+    the model's perceived output at ``t0 + j dt`` (inside grid interval ``(j - 1) // m``, from
+    its start state and held input; sample 0 at rest) minus the perceived aircraft motion.
 
     Returns
     -------
-    (a_eq, b_eq), cones
-        The equality rows of ``sigma`` and six cones ``(A_i, b_i)`` (``b_i - A_i x`` in the
-        cone).
+    tuple of (A_i, b_i)
+        Six cones, ``b_i - A_i [z, t]`` in the cone.
     """
     from stewart_twin.perception.scoring import perceived_rest, score_scales
     from stewart_twin.perception.vestibular import perceive
 
-    n_cmd, n, nv = len(cues), prob.n, prob.n_vars
+    n_cmd = len(cues)
     ref = perceive(cues.f_mps2, cues.omega_rad_s, dt_s).all6
     rest = perceived_rest()
     scale = score_scales(np.sqrt(np.mean((ref - rest) ** 2, axis=0)))
-    ys, yx, yu, ss, sx, su = _fine_perception(m, dt_s)
-    ns = ss.shape[0]
-    n_cols = nv + ns * (n - 1) + 6
-
-    def sig_cols(b: NDArray[np.int64]) -> NDArray[np.int64]:
-        return nv + ns * (np.asarray(b) - 1)
-
-    def x_part(b: NDArray[np.int64], blocks: F64) -> sp.csc_matrix:  # [p_b, v_b], 0 for b = 0
-        return prob.block_rows(
-            prob.x_cols(np.maximum(b - 1, 0)), blocks * (b >= 1)[:, None, None], n_cols
-        )
-
-    def s_part(b: NDArray[np.int64], blocks: F64) -> sp.csc_matrix:  # sigma_b, 0 for b = 0
-        return prob.block_rows(sig_cols(np.maximum(b, 1)), blocks * (b >= 1)[:, None, None], n_cols)
-
-    # chain: sigma_{b+1} - Ss sigma_b - Sx xb - Su u_b = 0, b = 0..n-2
-    b = np.arange(n - 1)
-    own = prob.block_rows(sig_cols(b + 1), np.broadcast_to(np.eye(ns), (n - 1, ns, ns)), n_cols)
-    a_eq = own - s_part(b, np.broadcast_to(ss, (n - 1, ns, ns)))
-    a_eq = a_eq - x_part(b, np.broadcast_to(sx, (n - 1, ns, 12)))
-    a_eq = a_eq - prob.block_rows(prob.u_cols(b), np.broadcast_to(su, (n - 1, ns, 6)), n_cols)
-    # perceived output of samples 1..M-1 (sample 0: at rest)
+    sysc = platform_vestibular_model(DEFAULT_MODEL)
+    c_phi = np.zeros((m + 1, 6, prob.nx))
+    c_gam = np.zeros((m + 1, 6, prob.nu))
+    for r in range(1, m + 1):
+        d = sysc.discretize(r * dt_s)
+        c_phi[r], c_gam[r] = sysc.c @ d.a, sysc.c @ d.b
     j = np.arange(1, n_cmd)
-    bj = (j - 1) // m
-    r = j - bj * m
-    y = s_part(bj, ys[r]) + x_part(bj, yx[r]) + prob.block_rows(prob.u_cols(bj), yu[r], n_cols)
-    y = sp.vstack([sp.csr_matrix((6, n_cols)), y], format="csr")
+    blk = (j - 1) // m
+    r = j - blk * m
+    y_x = prob.block_rows(prob.x_cols(np.maximum(blk - 1, 0)), c_phi[r] * (blk >= 1)[:, None, None])
+    y_u = prob.block_rows(prob.u_cols(blk), c_gam[r])
+    y = sp.vstack([sp.csr_matrix((6, prob.n_vars)), y_x + y_u], format="csr")
     w = 1.0 / (scale * math.sqrt(n_cmd))
+    nv = prob.n_vars
     cones = []
     for i in range(6):
-        t_row = sp.csr_matrix(([-1.0], ([0], [n_cols - 6 + i])), shape=(1, n_cols))
+        t_row = sp.csr_matrix(([-1.0], ([0], [nv + i])), shape=(1, nv + 6))
+        e_rows = sp.hstack([y[i::6], sp.csr_matrix((n_cmd, 6))])
         cones.append(
             (
-                sp.vstack([t_row, -w[i] * y[i::6]], format="csc"),
+                sp.vstack([t_row, -w[i] * e_rows], format="csr"),
                 np.concatenate([[0.0], w[i] * (rest[i] - ref[:, i])]),
             )
         )
-    return (sp.csc_matrix(a_eq), np.zeros(a_eq.shape[0])), tuple(cones)
+    return tuple(cones)
 
 
 SOCP_TOL = 1e-7
 """Gap and feasibility tolerance of the score minimum's last solve (on a score of order 0.1-1)."""
-SOCP_KKT_SOLVER = "qdldl"
-"""Clarabel's KKT solver for the score minimum (factorises its cone structure faster than the
-default here)."""
 
 
 def score_bound(
@@ -670,11 +612,13 @@ def score_bound(
     """Minimise the *score* itself over the whole scenario, future known, MPC constraints.
 
     The score is the mean of per-channel RMS errors over their scales, ``mean_i rms_i / s_i``:
-    a sum of norms of linear functions of the trajectory, so the exact minimum per
-    linearisation of the rods is one second-order-cone program (:func:`_score_cones`: the
-    perceived motion of :func:`linear_perceived` at every washout sample, the constraints of
-    :func:`solve_optimal` on its grid). Whatever a washout does, causal or not, in this linear
-    model and on this grid it cannot score below the minimum.
+    a sum of norms of linear functions of the trajectory, so the minimum per linearisation of
+    the rods is one second-order-cone program (:func:`_score_cones`: the model's perceived
+    motion at every washout sample, the constraints of :func:`solve_optimal` on its grid). The
+    cones see the model's continuous perception at the sample times; the reported score is
+    :func:`linear_score` of the replay (the loop's discrete sampling), which differs from the
+    cones' value by that sampling only. Whatever a washout does, causal or not, in this linear
+    model and on this grid it cannot score appreciably below the minimum.
 
     Parameters
     ----------
@@ -705,12 +649,10 @@ def score_bound(
     m, n = _grid_size(len(cues), dt_s, st)
     prob = uniform_problem(n, m * dt_s, prm.cost_weights(limits), prm.jerk_weights(limits))
     ref = _reference_on_grid(cues, dt_s, m, n, DEFAULT_MODEL)
-    (a_s, b_s), cones = _score_cones(prob, cues, m, dt_s)
-    n_extra = a_s.shape[1] - prob.n_vars
+    cones = _score_cones(prob, cues, m, dt_s)
     a_dyn, b_dyn = prob.dynamics(np.zeros(prob.nx))
-    a_dyn = sp.hstack([a_dyn, sp.csr_matrix((a_dyn.shape[0], n_extra))])
-    eq = (sp.vstack([a_dyn, a_s], format="csc"), np.concatenate([b_dyn, b_s]))
-    q = np.zeros(a_s.shape[1])
+    eq = (sp.hstack([a_dyn, sp.csr_matrix((a_dyn.shape[0], 6))], format="csc"), b_dyn)
+    q = np.zeros(prob.n_vars + 6)
     q[-6:] = 1.0 / 6.0
     z: F64 | None = None
     best: ScoreBound | None = None
@@ -718,20 +660,9 @@ def score_bound(
     iters: list[int] = []
     for i in range(n_lin):
         rows = _constraint_rows(prob, z, prm, limits, geometry)
-        rows = Rows(
-            sp.hstack([rows.g, sp.csr_matrix((rows.g.shape[0], n_extra))]), rows.lo, rows.hi
-        )
+        rows = Rows(sp.hstack([rows.g, sp.csr_matrix((rows.g.shape[0], 6))]), rows.lo, rows.hi)
         res = _solve(
-            None,
-            q,
-            eq,
-            rows,
-            st,
-            i == n_lin - 1,
-            f"score bound {cues.name}",
-            cones,
-            SOCP_TOL,
-            SOCP_KKT_SOLVER,
+            None, q, eq, rows, st, i == n_lin - 1, f"score bound {cues.name}", cones, SOCP_TOL
         )
         iters.append(res.iterations)
         z = res.x[: prob.n_vars]
