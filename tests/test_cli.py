@@ -152,16 +152,45 @@ def test_compare_skips_an_unavailable_default_washout(
     monkeypatch.setitem(registry.WASHOUTS, "needs-file", missing)
     monkeypatch.setattr(registry, "COMPARE_WASHOUTS", ["classical", "needs-file"])
     out = tmp_path / "cmp"
-    rc = main(["compare", str(cue_csv), "--out", str(out), "--no-rrd", "--no-png"])
+    # the monkeypatched registry exists in this process only: serial engine
+    argv = ["compare", str(cue_csv), "--out", str(out), "--no-rrd", "--no-png", "--workers", "0"]
+    rc = main(argv)
     assert rc == 0
     assert "skipping needs-file" in capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["washouts"] == ["classical"]
     # asked for explicitly, it is a user error
     x = str(tmp_path / "x")
-    rc = main(["compare", str(cue_csv), "--washouts", "needs-file", "--out", x, "--quiet"])
+    rc = main(
+        ["compare", str(cue_csv), "--washouts", "needs-file", "--out", x, "--quiet", "--workers=0"]
+    )
     assert rc == 2
     assert "not available" in _one_line_error(capsys)
+
+
+def test_compare_on_two_workers_equals_serial(cue_csv: Path, tmp_path: Path) -> None:
+    """Scores, channels and run files do not depend on the engine's worker count."""
+    summaries, series = [], []
+    for workers in ("0", "2"):
+        out = tmp_path / f"w{workers}"
+        argv = ["compare", str(cue_csv), "--washouts", "classical,mpc", "--out", str(out)]
+        assert main([*argv, "--no-rrd", "--no-png", "--quiet", "--workers", workers]) == 0
+        summaries.append(json.loads((out / "summary.json").read_text()))
+        series.append(
+            [(out / "pulse" / w / "timeseries.csv").read_bytes() for w in ("classical", "mpc")]
+        )
+    serial, parallel = summaries
+    assert [(r["scenario"], r["washout"]) for r in parallel["runs"]] == [
+        ("pulse", "classical"),
+        ("pulse", "mpc"),
+    ]
+    for a, b in zip(serial["runs"], parallel["runs"], strict=True):
+        assert (a["scenario"], a["washout"], a["score"]) == (
+            b["scenario"],
+            b["washout"],
+            b["score"],
+        )
+    assert series[0] == series[1]
 
 
 def test_two_processes_write_bit_identical_timeseries(cue_csv: Path, tmp_path: Path) -> None:
@@ -221,7 +250,7 @@ def test_a_diverging_run_is_reported_and_the_others_kept(
     monkeypatch.setattr(pipeline, "_make_twin", counting)
     out = tmp_path / "cmp"
     argv = ["compare", str(cue_csv), "--washouts", "mpc,classical", "--out", str(out)]
-    rc = main([*argv, "--no-rrd", "--no-png"])
+    rc = main([*argv, "--no-rrd", "--no-png", "--workers", "0"])  # the patch is in this process
     assert rc == 1
     err = capsys.readouterr().err
     assert "FAILED: test divergence" in err and "Traceback" not in err

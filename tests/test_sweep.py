@@ -163,6 +163,9 @@ def _exercise(engine) -> None:
     futs = [engine.submit(operator.getitem, shared, i) for i in range(3)]
     got = sorted(r for _, r, e in engine.as_completed(futs) if e is None)
     assert got == [1.0, 2.0, 3.0]
+    assert engine.map(operator.mul, [1, 2, 3], shared) == [[1.0, 2.0, 3.0] * k for k in (1, 2, 3)]
+    with pytest.raises(TypeError):
+        engine.map(operator.neg, [1, "x"], retries=0)
 
 
 def test_serial_engine():
@@ -188,6 +191,30 @@ def test_local_cluster_listens_on_loopback_only():
     assert ours, ss
     for line in ours:
         assert line.split()[3].startswith("127.0.0.1:"), line
+
+
+def _worker_blas_threads(_: object = None) -> list[int]:
+    from threadpoolctl import threadpool_info
+
+    from stewart_twin.core.threads import single_threaded_blas
+
+    with single_threaded_blas():  # loads NumPy's and SciPy's BLAS, then leaves the limits
+        pass
+    return sorted(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="one core: BLAS has one thread anyway")
+def test_workers_run_blas_on_one_thread():
+    import dask
+    import distributed  # noqa: F401 - its defaults are loaded before the override below
+
+    from stewart_twin.batch.engine import Engine
+
+    # without Dask's own thread variables in the workers' environment, only the plugin acts
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": {}}), Engine(workers=1) as e:
+        seen = e.client.run(_worker_blas_threads)
+        assert seen and all(n and set(n) == {1} for n in seen.values()), seen
+        assert set(e.map(_worker_blas_threads, [None, None])[1]) == {1}  # and inside a task
 
 
 def test_one_worker_gives_identical_table(reference, spec_path, tmp_path):

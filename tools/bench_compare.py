@@ -2,7 +2,7 @@
 
 Usage::
 
-    .venv/bin/python tools/bench_compare.py [--out DIR] [--jobs N] [--washouts classical,mpc]
+    .venv/bin/python tools/bench_compare.py [--out DIR] [--workers N] [--washouts classical,mpc]
                                             [--no-rrd] [--scenarios a b ...]
 
 Runs ``stewart-twin compare`` in-process (the JSBSim flights are part of the timed work, as they
@@ -25,7 +25,7 @@ TARGET_S = 300.0
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: a temp dir)")
-    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--workers", default=None, help="compare --workers (default: cores)")
     ap.add_argument("--washouts", default=None)
     ap.add_argument("--no-rrd", action="store_true")
     ap.add_argument("--scenarios", nargs="*", default=[])
@@ -34,7 +34,9 @@ def main() -> int:
     from stewart_twin.cli import main as cli_main
 
     out = a.out or Path(tempfile.mkdtemp(prefix="bench_compare_"))
-    argv = ["compare", *a.scenarios, "--out", str(out), "--jobs", str(a.jobs)]
+    argv = ["compare", *a.scenarios, "--out", str(out)]
+    if a.workers is not None:
+        argv += ["--workers", a.workers]
     if a.washouts:
         argv += ["--washouts", a.washouts]
     if a.no_rrd:

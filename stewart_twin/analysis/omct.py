@@ -96,8 +96,9 @@ high frequencies), ``measure = n * T`` with ``n = max(measure_periods, ceil(meas
 (default at least 2 periods and 10 s). Input and output are fitted by least squares with
 ``a sin(w t) + b cos(w t) + c`` over the last ``n`` whole periods; gain and phase are those of the
 ratio of the complex amplitudes ``a + j b``. The 0.1 rad/s runs thus take 188 s of simulated
-time; a full OMCT is 6 runs x 12 frequencies, executed in parallel (:func:`run_omct`,
-``ProcessPoolExecutor``). Each run also reports the fit's relative residual (a large value flags
+time; a full OMCT is 6 runs x 12 frequencies, independent tasks of the batch engine
+(:func:`run_omct`, :class:`stewart_twin.batch.engine.Engine`: local worker processes or a Dask
+cluster). Each run also reports the fit's relative residual (a large value flags
 nonlinearity, saturation or noise).
 """
 
@@ -106,13 +107,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from stewart_twin.batch.engine import Engine
 from stewart_twin.core.frames import GRAVITY_MPS2, gravity_specific_force_body
 from stewart_twin.cues import AircraftCues
 
@@ -298,7 +299,8 @@ class OmctConfig:
     amplitudes : OmctAmplitudes
         Input amplitude schedule.
     workers : int
-        Worker processes, >= 1 (1: run in this process).
+        Worker processes, >= 1, of the local cluster :func:`run_omct` starts when it is given no
+        engine (1: run in this process); recorded in the result. Does not change the numbers.
     """
 
     frequencies_rad_s: tuple[float, ...] = OMCT_FREQUENCIES_RAD_S
@@ -790,8 +792,9 @@ def assemble(
     return OmctResult(washout, config, tuple(results), tuple(ordered), float(wall_time_s))
 
 
-def _measure_task(chain: Chain, exc: Excitation, config: OmctConfig) -> RunMeasurement:
-    return measure_excitation(chain, exc, config)
+def _measure_task(job: tuple[Chain, Excitation, OmctConfig]) -> RunMeasurement:
+    """One excitation run (an engine task)."""
+    return measure_excitation(*job)
 
 
 def run_omct(
@@ -799,18 +802,24 @@ def run_omct(
     washout: str,
     config: OmctConfig | None = None,
     progress: Callable[[str], None] | None = None,
+    engine: Engine | None = None,
 ) -> OmctResult:
     """Run the OMCT of ``chain``: all excitation runs, fits, and the ten tests.
 
     Parameters
     ----------
     chain : Chain
-        ``AircraftCues -> ChainOutput``; must be picklable when ``config.workers > 1``.
+        ``AircraftCues -> ChainOutput``; must be picklable (a module-level class) unless the
+        runs are made in this process.
     washout : str
         Name recorded in the result.
     config : OmctConfig, optional
     progress : callable, optional
         Called with one line of text after each run.
+    engine : Engine, optional
+        Started engine to run the excitations on; default a local cluster of
+        ``config.workers`` processes (``workers=1``: in this process). The result does not
+        depend on it.
 
     Returns
     -------
@@ -833,14 +842,17 @@ def run_omct(
                 f"{time.perf_counter() - t0:7.1f} s elapsed)"
             )
 
-    if cfg.workers == 1:
-        for e in excs:
-            report(measure_excitation(chain, e, cfg))
+    def run_all(eng: Engine) -> None:
+        for done in eng.map_unordered(_measure_task, [(chain, e, cfg) for e in excs]):
+            if done.error is not None:
+                raise done.error
+            report(done.result)
+
+    if engine is not None:
+        run_all(engine)
     else:
-        with ProcessPoolExecutor(max_workers=cfg.workers) as pool:
-            futures = [pool.submit(_measure_task, chain, e, cfg) for e in excs]
-            for fut in as_completed(futures):
-                report(fut.result())
+        with Engine(workers=0 if cfg.workers == 1 else cfg.workers) as own:
+            run_all(own)
     return assemble(washout, cfg, runs, time.perf_counter() - t0)
 
 

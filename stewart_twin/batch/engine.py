@@ -21,7 +21,11 @@ Modes
 
 Tasks are module-level functions (pickled by reference, so importable on the workers) and must
 be deterministic: a task whose worker dies is re-run elsewhere (``retries``), and content keys
-(``key=``) let the scheduler run a task once however often it is submitted.
+(``key=``) let the scheduler run a task once however often it is submitted. Every worker runs
+its BLAS on one thread (:class:`~stewart_twin.batch.plugins.SingleThreadedBlas`, a worker plugin
+registered on start), like the command line
+(:func:`stewart_twin.core.threads.single_threaded_blas`): the loop's small products are slower on
+several BLAS threads, and N one-thread workers already fill N cores.
 """
 
 from __future__ import annotations
@@ -157,6 +161,7 @@ class Engine:
                     f"cannot use the Dask scheduler at {self.address}: "
                     f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
                 ) from None
+            self._register_plugins()
             return self
         from distributed import LocalCluster
 
@@ -172,7 +177,14 @@ class Engine:
             silence_logs=logging.ERROR if self.quiet_logs else logging.WARNING,
         )
         self.client = Client(self.cluster)
+        self._register_plugins()
         return self
+
+    def _register_plugins(self) -> None:
+        """Worker plugins: one BLAS thread per worker (workers joining later get it too)."""
+        from stewart_twin.batch.plugins import SingleThreadedBlas
+
+        self.client.register_plugin(SingleThreadedBlas())
 
     def close(self) -> None:
         """Disconnect, and shut the embedded cluster down."""
@@ -237,6 +249,21 @@ class Engine:
         if key is not None:
             kw["key"] = key
         return self.client.submit(fn, *args, **kw)
+
+    def map(
+        self, fn: Callable[..., Any], items: Iterable[Any], *shared: Any, retries: int = 2
+    ) -> list[Any]:
+        """``[fn(*shared, item) for item in items]``, the calls run as tasks; input order.
+
+        ``shared`` are passed to every call (futures from :meth:`scatter` as their results).
+        The first failing task's exception is raised (the others are cancelled).
+        """
+        futs = [self.submit(fn, *shared, it, retries=retries) for it in items]
+        try:
+            return [f.result() for f in futs]
+        finally:
+            for f in futs:
+                f.release()
 
     def scatter(self, obj: Any, broadcast: bool = False) -> Any:
         """Place ``obj`` on the cluster once; pass the returned future to many tasks.

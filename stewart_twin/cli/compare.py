@@ -2,9 +2,16 @@
 
 Default scenarios: the four FAA upsets; default washouts: :data:`stewart_twin.registry.
 COMPARE_WASHOUTS` (extend with ``--washouts`` or :func:`stewart_twin.registry.register_washout`).
-Each run is written to ``DIR/<scenario>/<washout>/`` as soon as it finishes (atomically, see
+The runs go through the batch engine (:mod:`stewart_twin.batch.engine`; ``--workers``,
+``--address`` as for ``sweep``): each scenario's cues are loaded here once (a bad file fails
+before anything runs) and shared with its runs, and a run's folder is made on the worker and
+shipped back, so the workers need no file system shared with this process. Each run is written
+to ``DIR/<scenario>/<washout>/`` as soon as it finishes (atomically, see
 :mod:`stewart_twin.viz.outputs`); at the end ``DIR/report.md``, ``DIR/summary.json`` and
-``DIR/comparison.png`` (:mod:`stewart_twin.viz.report`). Progress goes to stderr.
+``DIR/comparison.png`` (:mod:`stewart_twin.viz.report`), runs in scenario-then-washout order
+whatever order they finished in. Progress goes to stderr. Washouts registered at run time
+(:func:`stewart_twin.registry.register_washout`) exist only in this process: use
+``--workers 0`` for them.
 """
 
 from __future__ import annotations
@@ -12,22 +19,18 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from stewart_twin import registry
-from stewart_twin.cli.run import (
-    PHYSICS_ERRORS,
-    Progress,
-    add_common,
-    check_out_dir,
-    check_washout,
-    load_cues,
-    run_one,
-)
+from stewart_twin.cli.dispatch import add_engine_arguments, make_engine
+from stewart_twin.cli.run import PHYSICS_ERRORS, add_common, check_out_dir, check_washout, load_cues
 from stewart_twin.core.errors import UserError
+
+if TYPE_CHECKING:
+    from stewart_twin.cues import AircraftCues
 
 
 def default_scenarios() -> list[str]:
@@ -56,26 +59,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="comma-separated washouts (default: classical, mpc and any registered for "
         "compare, e.g. classical-tuned once tuned)",
     )
-    parser.add_argument(
-        "--jobs",
-        type=int,
-        default=1,
-        metavar="N",
-        help="run N scenario/washout pairs in parallel processes (default 1)",
-    )
+    add_engine_arguments(parser)
     add_common(parser)
 
 
-def _job(
-    spec: str, washout: str, out: str, duration_s: float | None, rrd: bool, png: bool
-) -> dict[str, Any]:
-    """One run in a worker process; returns its metrics."""
-    cues = load_cues(spec, registry.DEFAULT_WASHOUT_DT_S, duration_s)
-    return run_one(cues, washout, Path(out), rrd=rrd, png=png).metrics
+def run_task(cues: AircraftCues, washout: str, rrd: bool, png: bool) -> dict[str, Any]:
+    """One compare run (on a worker): the closed loop and its run folder's files.
+
+    Returns ``{"metrics": mapping, "files": {name: bytes}}``, or ``{"unavailable": message}``
+    (the washout needs a file that is missing, e.g. classical-tuned before ``stewart-twin
+    tune``) or ``{"failed": message}`` (the simulation failed): known failures are values, so
+    the engine re-runs a task only when its worker dies.
+    """
+    from stewart_twin import loop as pipeline
+    from stewart_twin.viz.outputs import write_run_outputs
+
+    try:
+        result = pipeline.run_closed_loop(cues, washout)
+    except FileNotFoundError as exc:
+        return {"unavailable": str(exc)}
+    except PHYSICS_ERRORS as exc:
+        return {"failed": str(exc)}
+    with tempfile.TemporaryDirectory(prefix="stewart-compare-") as tmp:
+        paths = write_run_outputs(result, tmp, rrd=rrd, png=png)
+        files = {p.name: p.read_bytes() for p in paths}
+    return {"metrics": result.metrics, "files": files}
 
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``stewart-twin compare``."""
+    from stewart_twin.core.atomic import write_atomic_set
+
     explicit = args.washouts is not None
     if explicit:
         washouts = [w.strip() for w in args.washouts.split(",") if w.strip()]
@@ -85,8 +99,6 @@ def main(args: argparse.Namespace) -> int:
         washouts = registry.compare_washouts()
     for w in washouts:
         check_washout(w)
-    if args.jobs < 1:
-        raise UserError(f"--jobs must be >= 1, got {args.jobs}")
     check_out_dir(args.out)
     specs = list(args.scenarios) or default_scenarios()
     dt = registry.DEFAULT_WASHOUT_DT_S
@@ -100,65 +112,45 @@ def main(args: argparse.Namespace) -> int:
     total = len(jobs)
     say(f"compare: {len(specs)} scenario(s) x {len(washouts)} washout(s) -> {args.out}")
     t0 = time.perf_counter()
-    runs: list[tuple[dict[str, Any], Path]] = []
+    done: dict[int, dict[str, Any]] = {}
     skipped: set[str] = set()
-    failed: list[dict[str, str]] = []
     rrd, png = not args.no_rrd, not args.no_png
-    if args.jobs == 1:
-        for n, (i, w) in enumerate(jobs, start=1):
-            folder = args.out / names[i] / w
-            label = f"[{n}/{total}] {cues_list[i].name} / {w}"
-            if w in skipped:
-                continue
-            say(f"{label} ...")
-            try:
-                res = run_one(
-                    cues_list[i],
-                    w,
-                    folder,
-                    rrd=rrd,
-                    png=png,
-                    progress=Progress(label, enabled=not args.quiet),
-                )
-            except FileNotFoundError as exc:  # e.g. classical-tuned before `stewart-twin tune`
+    with make_engine(args) as engine:
+        engine.check_workers()
+        say(f"compare: engine {engine.describe()}")
+        shared = [engine.scatter(c) for c in cues_list]
+        futures = {
+            engine.submit(run_task, shared[i], w, rrd, png): k for k, (i, w) in enumerate(jobs)
+        }
+        for fut, res, err in engine.as_completed(list(futures)):
+            k = futures.pop(fut)
+            fut.release()
+            i, w = jobs[k]
+            label = f"[{len(done) + 1}/{total}] {cues_list[i].name} / {w}"
+            if err is not None:  # not a known failure: a bug, or a worker that died every retry
+                raise err
+            done[k] = res
+            if "unavailable" in res:
                 if explicit:
-                    raise UserError(f"washout {w!r} is not available: {exc}") from None
-                say(f"compare: skipping {w} (not available: {exc})")
+                    raise UserError(f"washout {w!r} is not available: {res['unavailable']}")
+                if w not in skipped:
+                    say(f"compare: skipping {w} (not available: {res['unavailable']})")
                 skipped.add(w)
-                continue
-            except PHYSICS_ERRORS as exc:  # keep going: the other runs are still worth having
-                say(f"{label}: FAILED: {exc}")
-                failed.append({"scenario": cues_list[i].name, "washout": w, "error": str(exc)})
-                continue
-            m = res.metrics
-            say(f"{label}: score {m['score']:.3f} ({m['wall_s']:.1f} s)")
-            runs.append((m, folder))
-    else:
-        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-            futures = []
-            for i, w in jobs:
-                folder = args.out / names[i] / w
-                fut = pool.submit(_job, specs[i], w, str(folder), args.duration_s, rrd, png)
-                futures.append((fut, folder, f"{cues_list[i].name} / {w}"))
-            for n, (fut, folder, label) in enumerate(futures, start=1):
-                w = label.rsplit(" / ", 1)[1]
-                try:
-                    m = fut.result()
-                except FileNotFoundError as exc:
-                    if explicit:
-                        raise UserError(f"washout {w!r} is not available: {exc}") from None
-                    if w not in skipped:
-                        say(f"compare: skipping {w} (not available: {exc})")
-                    skipped.add(w)
-                    continue
-                except PHYSICS_ERRORS as exc:
-                    say(f"[{n}/{total}] {label}: FAILED: {exc}")
-                    scen_name = label.rsplit(" / ", 1)[0]
-                    failed.append({"scenario": scen_name, "washout": w, "error": str(exc)})
-                    continue
-                say(f"[{n}/{total}] {label}: score {m['score']:.3f} ({m['wall_s']:.1f} s)")
-                runs.append((m, folder))
+            elif "failed" in res:  # keep going: the other runs are still worth having
+                say(f"{label}: FAILED: {res['failed']}")
+            else:
+                write_atomic_set(args.out / names[i] / w, res.pop("files"))
+                m = res["metrics"]
+                say(f"{label}: score {m['score']:.3f} ({m['wall_s']:.1f} s)")
     wall = time.perf_counter() - t0
+    runs: list[tuple[dict[str, Any], Path]] = []
+    failed: list[dict[str, str]] = []
+    for k, (i, w) in enumerate(jobs):  # the report's order does not depend on the workers
+        res = done[k]
+        if "metrics" in res:
+            runs.append((res["metrics"], args.out / names[i] / w))
+        elif "failed" in res:
+            failed.append({"scenario": cues_list[i].name, "washout": w, "error": res["failed"]})
     washouts = [w for w in washouts if w not in skipped]
     if not runs and not failed:
         raise UserError("no washout could be run")

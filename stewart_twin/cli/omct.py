@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from pathlib import Path
 
+from stewart_twin.cli.dispatch import add_engine_arguments, make_engine
 from stewart_twin.core.errors import UserError
 
 # --- CLI -----------------------------------------------------------------------------------
@@ -18,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--washout", required=True, choices=WASHOUT_CHOICES)
     parser.add_argument("--out", required=True, type=Path, help="output directory")
-    parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    add_engine_arguments(parser)
     parser.add_argument(
         "--frequencies",
         type=str,
@@ -81,8 +83,6 @@ def main(args: argparse.Namespace) -> int:
     from stewart_twin.analysis.omct import OmctConfig, PipelineChain, run_omct
     from stewart_twin.analysis.omct_io import load_boundaries, write_omct_json
 
-    if args.workers < 1:
-        raise UserError(f"--workers must be >= 1, got {args.workers}")
     if args.measure_periods < 1:
         raise UserError(f"--measure-periods must be >= 1, got {args.measure_periods}")
     out: Path = args.out
@@ -95,22 +95,25 @@ def main(args: argparse.Namespace) -> int:
         frequencies_rad_s=_parse_frequencies(args.frequencies),
         excitations=_parse_runs(args.runs),
         measure_periods=args.measure_periods,
-        workers=args.workers,
     )
     out.mkdir(parents=True, exist_ok=True)
-    n_runs = len(cfg.excitations) * len(cfg.frequencies_rad_s)
-    sim_s = len(cfg.excitations) * sum(cfg.timing(w)[2] for w in cfg.frequencies_rad_s)
-    print(
-        f"omct: washout {args.washout}, {n_runs} runs, {sim_s:.0f} s simulated, "
-        f"{cfg.workers} worker(s)",
-        flush=True,
-    )
-    result = run_omct(
-        PipelineChain(args.washout, use_safety=not args.no_safety),
-        args.washout + (" (no safety layer)" if args.no_safety else ""),
-        cfg,
-        progress=lambda line: print(line, flush=True),
-    )
+    with make_engine(args) as engine:
+        engine.check_workers()
+        cfg = dataclasses.replace(cfg, workers=engine.n_workers)  # recorded in omct.json
+        n_runs = len(cfg.excitations) * len(cfg.frequencies_rad_s)
+        sim_s = len(cfg.excitations) * sum(cfg.timing(w)[2] for w in cfg.frequencies_rad_s)
+        print(
+            f"omct: washout {args.washout}, {n_runs} runs, {sim_s:.0f} s simulated, "
+            f"engine {engine.describe()}",
+            flush=True,
+        )
+        result = run_omct(
+            PipelineChain(args.washout, use_safety=not args.no_safety),
+            args.washout + (" (no safety layer)" if args.no_safety else ""),
+            cfg,
+            progress=lambda line: print(line, flush=True),
+            engine=engine,
+        )
     path = write_omct_json(result, out / "omct.json")
     print(f"omct: wrote {path} ({result.wall_time_s:.1f} s wall)")
     if not args.no_plot:

@@ -14,17 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from stewart_twin.cli.dispatch import add_engine_arguments, make_engine
 from stewart_twin.core.errors import UserError
-
-
-def _workers(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
 
 
 def resolve_spec(arg: str) -> Path:
@@ -42,21 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``stewart-twin sweep``."""
     parser.add_argument("spec", help="sweep spec TOML, or a bundled one by name (train, test)")
     parser.add_argument("--out", required=True, type=Path, help="output folder")
-    parser.add_argument(
-        "--address",
-        default=None,
-        metavar="ADDR",
-        help="Dask scheduler to use (tcp://host:8786); default $STEWART_TWIN_SCHEDULER, else "
-        "an embedded local cluster",
-    )
-    parser.add_argument(
-        "--workers",
-        type=_workers,
-        default=None,
-        metavar="N",
-        help="worker processes of the embedded cluster (default: the machine's cores; 0: "
-        "serial in this process)",
-    )
+    add_engine_arguments(parser)
     parser.add_argument(
         "--resume", action="store_true", help="keep the finished rows in DIR, run the rest"
     )
@@ -74,7 +51,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``stewart-twin sweep``."""
-    from stewart_twin.batch.engine import Engine
     from stewart_twin.batch.spec import load_spec
     from stewart_twin.batch.sweep import RESULTS_CSV, run_sweep, summarise, write_summary
 
@@ -95,7 +71,7 @@ def main(args: argparse.Namespace) -> int:
     )
     from stewart_twin.viz.sweep import run_files, write_report
 
-    with Engine(workers=args.workers, address=args.address) as engine:
+    with make_engine(args) as engine:
         engine.check_workers()
         info = engine.describe()
         say(f"sweep: engine {info}")
