@@ -223,6 +223,24 @@ def test_core_layers_never_import_viz_or_cli() -> None:
     assert bad == []
 
 
+def test_no_hand_rolled_process_pools() -> None:
+    """Independent runs go through the batch engine (stewart_twin.batch.engine), nowhere else."""
+    pools = ("multiprocessing", "concurrent")  # concurrent.futures' process and thread pools
+    bad = []
+    for f in sorted([*PKG.rglob("*.py"), *(REPO_ROOT / "tools").rglob("*.py")]):
+        text = f.read_text(encoding="utf-8")
+        for node in ast.walk(ast.parse(text)):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            bad += [f"{f.name}:{node.lineno} imports {n}" for n in names if n.startswith(pools)]
+        if "ProcessPoolExecutor" in text or "get_context(" in text:
+            bad.append(f"{f.name} names a process pool")
+    assert bad == []
+
+
 def _runtime_closure(module: str) -> set[str]:
     """Everything (internal modules and external top-level names) ``module`` imports when
     imported: module-level imports only, transitively."""

@@ -6,14 +6,15 @@ subject to zero commanded and measured leg violations (a candidate with any is i
 The search is :func:`stewart_twin.analysis.tuning.pattern_search` on ``log q``: each sweep
 tries every weight times ``2**step`` and ``2**-step`` (``step`` = 1 at first), plus the
 combined move of every improving weight; the best move that gains more than 1e-4 is taken,
-otherwise the step halves. Deterministic (the loop is bit-identical); every sweep's runs go in
-parallel over ``--workers`` processes. The classical baseline was tuned on the same four
-scenarios (``stewart-twin tune``).
+otherwise the step halves. Deterministic (the loop is bit-identical); every sweep's runs are
+tasks of the batch engine (``--workers`` local processes, default the machine's cores, or the
+Dask scheduler at ``--address``), on cues flown once here and shared. The classical baseline was
+tuned on the same four scenarios (``stewart-twin tune``).
 
 Usage::
 
     .venv/bin/python tools/tune_mpc_weights.py [--start "(1.5,6,0.04,0.5,1,2)"] [--sweeps 3]
-        [--workers 2] [--log FILE]
+        [--workers N] [--address ADDR] [--log FILE]
 """
 
 from __future__ import annotations
@@ -23,32 +24,25 @@ import ast
 import math
 import sys
 import time
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
 from stewart_twin.analysis.tuning import pattern_search
+from stewart_twin.cli.dispatch import add_engine_arguments, make_engine
+from stewart_twin.core.threads import single_threaded_blas
 from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
 from stewart_twin.loop import run_closed_loop
 from stewart_twin.washout.mpc import MPCParams, MPCWashout
-
-_CUES: dict = {}
 
 RANGE_DOUBLINGS = 10.0
 """Each weight is searched within ``q0 * 2**(+-RANGE_DOUBLINGS)``."""
 
 
-def _cues(scen: str):  # noqa: ANN202
-    if scen not in _CUES:
-        _CUES[scen] = scenario_cues(resolve_scenario(scen), dt_s=0.01)
-    return _CUES[scen]
-
-
-def _run(job: tuple[str, tuple[float, ...] | None]) -> tuple[float, int]:
-    scen, q = job
+def _run(cues: object, q: tuple[float, ...] | None) -> tuple[float, int]:
+    """One closed-loop run (an engine task): classical-tuned (``q`` None) or the MPC with ``q``."""
     w = "classical-tuned" if q is None else MPCWashout(MPCParams(q=q), dt_s=0.01)
-    m = run_closed_loop(_cues(scen), w, washout_name="candidate").metrics
+    m = run_closed_loop(cues, w, washout_name="candidate").metrics
     return float(m["score"]), int(m["legs"]["violations_cmd"] + m["legs"]["violations_measured"])
 
 
@@ -56,7 +50,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--start", default=None, help="starting q (default: MPCParams().q)")
     ap.add_argument("--sweeps", type=int, default=3)
-    ap.add_argument("--workers", type=int, default=2)
+    add_engine_arguments(ap)
     ap.add_argument("--log", type=Path, default=None)
     a = ap.parse_args()
 
@@ -74,21 +68,30 @@ def main() -> int:
     lo, hi = x0 - RANGE_DOUBLINGS, x0 + RANGE_DOUBLINGS
     step0 = 1.0 / (2.0 * RANGE_DOUBLINGS)
     t0 = time.perf_counter()
-    with get_context("fork").Pool(a.workers) as pool:
-        base = [s for s, _ in pool.map(_run, [(s, None) for s in scen])]
+    with single_threaded_blas(), make_engine(a) as engine:
+        engine.check_workers()
+        say(f"engine {engine.describe()}")
+        cues = [engine.scatter(scenario_cues(resolve_scenario(s), dt_s=0.01)) for s in scen]
+
+        def runs(qs: list[tuple[float, ...] | None]) -> list[tuple[float, int]]:
+            """Every scenario with each q, q-major (tasks take their flight from the cluster)."""
+            futs = [engine.submit(_run, c, q) for q in qs for c in cues]
+            return [f.result() for f in futs]
+
+        base = [s for s, _ in runs([None])]
         say("classical-tuned " + " ".join(f"{s:.4f}" for s in base))
 
         def evaluate_batch(xs: list[np.ndarray]) -> list[float]:
             qs = [tuple(float(v) for v in np.exp2(x)) for x in xs]
-            out = pool.map(_run, [(s, q) for q in qs for s in scen])
+            out = runs(qs)
             vals = []
             for i, q in enumerate(qs):
-                runs = out[i * len(scen) : (i + 1) * len(scen)]
-                ratio = sum(o[0] / b for o, b in zip(runs, base, strict=True)) / len(scen)
-                viol = sum(o[1] for o in runs)
+                runs_q = out[i * len(scen) : (i + 1) * len(scen)]
+                ratio = sum(o[0] / b for o, b in zip(runs_q, base, strict=True)) / len(scen)
+                viol = sum(o[1] for o in runs_q)
                 say(
                     f"q={[round(v, 4) for v in q]} mean ratio {ratio:.4f} "
-                    f"scores {[round(o[0], 4) for o in runs]} violations {viol} "
+                    f"scores {[round(o[0], 4) for o in runs_q]} violations {viol} "
                     f"({time.perf_counter() - t0:.0f} s)"
                 )
                 vals.append(ratio if viol == 0 else math.inf)

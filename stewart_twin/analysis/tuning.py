@@ -29,7 +29,7 @@ closed loop (``stewart-twin tune --verify``).
 Optimiser
 ---------
 :func:`scipy.optimize.differential_evolution` (``best1bin``, seeded, deferred updating so the
-population is evaluated in parallel over ``workers`` processes) on :data:`TUNED_BOUNDS`; the
+population is evaluated in parallel on the batch engine) on :data:`TUNED_BOUNDS`; the
 literature defaults are injected as a population member (``x0``), so the result can only be at
 least as good as the defaults. Infeasible candidates score ``PENALTY + 100 * excess_m`` (any
 feasible candidate beats any infeasible one). The bounds keep every channel alive: high-pass
@@ -45,8 +45,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import multiprocessing
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -55,6 +53,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stewart_twin.batch.engine import Engine
 from stewart_twin.perception.scoring import perceived_rest, score_from_rms
 from stewart_twin.perception.vestibular import perceive
 from stewart_twin.platform.head import head_motion
@@ -234,21 +233,13 @@ def vector_from_params(p: ClassicalParams) -> F64:
     return np.clip(np.array([getattr(p, k) for k in TUNED_BOUNDS]), lo, hi)
 
 
-_WORKER_DATA: list[ScenarioData] = []
-
-
-def _init_worker(data: list[ScenarioData]) -> None:
-    global _WORKER_DATA
-    _WORKER_DATA = data
-
-
-def objective(x: Sequence[float], data: Sequence[ScenarioData] | None = None) -> float:
+def objective(x: Sequence[float], data: Sequence[ScenarioData]) -> float:
     """Mean fast-path score over the scenarios; a penalty when infeasible.
 
     Infeasible: a direct channel below the gain floor (:data:`GAIN_FLOOR_FRACTION`,
     ``PENALTY + 100 * deficit``) or a rod excess (``PENALTY + 100 * excess_m``).
     """
-    scen = _WORKER_DATA if data is None else data
+    scen = data
     try:
         p = params_from_vector(x)
     except ValueError:
@@ -265,8 +256,9 @@ def objective(x: Sequence[float], data: Sequence[ScenarioData] | None = None) ->
     return s if math.isfinite(s) else 2.0 * PENALTY
 
 
-def _objective_worker(x: Sequence[float]) -> float:
-    return objective(x)
+def _objective_task(data: Sequence[ScenarioData], x: Sequence[float]) -> float:
+    """:func:`objective` as an engine task (``data`` is placed on the workers once)."""
+    return objective(x, data)
 
 
 # --------------------------------------------------------------------------------------------
@@ -399,6 +391,7 @@ def tune(
     workers: int = 2,
     progress: Callable[[str], None] | None = None,
     method: str = "pattern",
+    engine: Engine | None = None,
 ) -> TuneResult:
     """Tune :data:`TUNED_BOUNDS` on the fast path, starting from the literature defaults.
 
@@ -407,28 +400,51 @@ def tune(
     data : list of ScenarioData
     seed : int
         Seed of differential evolution (``method="de"``); the pattern search is deterministic.
-        Same inputs -> same result, whatever ``workers``.
+        Same inputs -> same result, whatever ``workers`` or ``engine``.
     popsize : int
         DE population = ``popsize * len(TUNED_BOUNDS)``.
     maxiter : int
         Pattern-search sweeps or DE generations.
     workers : int
-        Parallel processes (1 = serial).
+        Processes of the local cluster started when no ``engine`` is given (1 = serial, in this
+        process).
     progress : callable, optional
         Called with one line per sweep / generation.
     method : str
         ``"pattern"`` (default: compass search from the defaults, :func:`pattern_search`) or
         ``"de"`` (:func:`scipy.optimize.differential_evolution`, defaults injected as ``x0``).
+    engine : Engine, optional
+        Started engine that evaluates each batch of candidates (a sweep's polls, a DE
+        generation) as parallel tasks.
     """
-    from scipy.optimize import differential_evolution
-
     if method not in ("pattern", "de"):
         raise ValueError(f"tune: method must be 'pattern' or 'de', got {method!r}")
+    if engine is not None:
+        return _tune(data, seed, popsize, maxiter, progress, method, engine)
+    with Engine(workers=0 if workers <= 1 else workers) as own:
+        return _tune(data, seed, popsize, maxiter, progress, method, own)
+
+
+def _tune(
+    data: list[ScenarioData],
+    seed: int,
+    popsize: int,
+    maxiter: int,
+    progress: Callable[[str], None] | None,
+    method: str,
+    engine: Engine,
+) -> TuneResult:
+    from scipy.optimize import differential_evolution
+
     t0 = time.perf_counter()
     lo, hi = _bounds_arrays()
     x0 = vector_from_params(ClassicalParams())
     default_obj = objective(x0, data)
     gen = [0]
+    shared = engine.scatter(data, broadcast=True)
+
+    def batch(xs: Sequence[F64]) -> list[float]:
+        return [float(v) for v in engine.map(_objective_task, list(xs), shared)]
 
     def cb(intermediate_result: Any) -> None:
         gen[0] += 1
@@ -438,50 +454,35 @@ def tune(
                 f"(defaults {default_obj:.4f}), {time.perf_counter() - t0:.0f} s"
             )
 
-    pool = None
-    try:
-        if workers > 1:
-            ctx = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
-            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(data,))
-            mapper: Callable[..., Any] = pool.map
-        else:
-            _init_worker(data)
-            mapper = map
-        if method == "pattern":
+    if method == "pattern":
 
-            def batch(xs: list[F64]) -> list[float]:
-                return [float(v) for v in mapper(_objective_worker, xs)]
+        def prog(msg: str) -> None:
+            if progress is not None:
+                progress(f"{msg} (defaults {default_obj:.4f}), {time.perf_counter() - t0:.0f} s")
 
-            def prog(msg: str) -> None:
-                if progress is not None:
-                    progress(
-                        f"{msg} (defaults {default_obj:.4f}), {time.perf_counter() - t0:.0f} s"
-                    )
-
-            xb, fb, nfev = pattern_search(batch, x0, lo, hi, max_sweeps=maxiter, progress=prog)
-        else:
-            res = differential_evolution(
-                _objective_worker,
-                list(zip(lo, hi, strict=True)),
-                strategy="best1bin",
-                maxiter=maxiter,
-                popsize=popsize,
-                tol=0.0,
-                mutation=(0.5, 1.0),
-                recombination=0.7,
-                seed=seed,
-                polish=False,
-                init="latinhypercube",
-                x0=x0,
-                updating="deferred",
-                workers=mapper,
-                callback=cb,
-            )
-            xb, fb, nfev = res.x, float(res.fun), int(res.nfev)
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
+        xb, fb, nfev = pattern_search(batch, x0, lo, hi, max_sweeps=maxiter, progress=prog)
+    else:
+        res = differential_evolution(
+            objective,
+            list(zip(lo, hi, strict=True)),
+            args=(data,),
+            strategy="best1bin",
+            maxiter=maxiter,
+            popsize=popsize,
+            tol=0.0,
+            mutation=(0.5, 1.0),
+            recombination=0.7,
+            seed=seed,
+            polish=False,
+            init="latinhypercube",
+            x0=x0,
+            updating="deferred",
+            # DE maps its wrapper of ``objective(x, data)`` over a generation; the engine runs
+            # the same objective on the workers' copy of ``data``
+            workers=lambda _wrapped_objective, xs: batch(list(xs)),
+            callback=cb,
+        )
+        xb, fb, nfev = res.x, float(res.fun), int(res.nfev)
     return TuneResult(
         params=params_from_vector(xb),
         objective=float(fb),
@@ -493,6 +494,6 @@ def tune(
             "seed": seed,
             "popsize": popsize,
             "maxiter": maxiter,
-            "workers": workers,
+            "workers": engine.n_workers,
         },
     )

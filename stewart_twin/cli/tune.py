@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from stewart_twin.cli.dispatch import add_engine_arguments, make_engine
 from stewart_twin.registry import TUNED_PATH
 
 if TYPE_CHECKING:
@@ -27,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="pattern",
         help="compass pattern search from the defaults (default) or differential evolution",
     )
-    parser.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    add_engine_arguments(parser)
     parser.add_argument(
         "--out", type=Path, default=TUNED_PATH, help=f"parameter file (default {TUNED_PATH})"
     )
@@ -59,19 +60,22 @@ def main(args: argparse.Namespace) -> int:
     from stewart_twin.core.limits import DOF_NAMES
     from stewart_twin.washout.classical import ClassicalParams, direct_gains
 
-    if args.popsize < 1 or args.maxiter < 1 or args.workers < 1:
-        raise UserError("--popsize, --maxiter and --workers must be >= 1")
+    if args.popsize < 1 or args.maxiter < 1:
+        raise UserError("--popsize and --maxiter must be >= 1")
     print("tune: flying the four FAA scenarios ...", flush=True)
     data = load_faa_data()
-    res = tune(
-        data,
-        seed=args.seed,
-        popsize=args.popsize,
-        maxiter=args.maxiter,
-        workers=args.workers,
-        progress=lambda s: print(f"tune: {s}", flush=True),
-        method=args.method,
-    )
+    with make_engine(args) as engine:
+        engine.check_workers()
+        print(f"tune: engine {engine.describe()}", flush=True)
+        res = tune(
+            data,
+            seed=args.seed,
+            popsize=args.popsize,
+            maxiter=args.maxiter,
+            progress=lambda s: print(f"tune: {s}", flush=True),
+            method=args.method,
+            engine=engine,
+        )
     default = ClassicalParams()
     ev_d = [evaluate(default, d) for d in data]
     ev_t = [evaluate(res.params, d) for d in data]
