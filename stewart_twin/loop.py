@@ -563,7 +563,7 @@ class ClosedLoop:
     """The closed loop one washout period at a time: cue sample in, :class:`Tick` out.
 
     Owns the washout, the leg stage (safety layer + IK) and the twin. A batch run
-    (:func:`run_closed_loop`) and the live loop (:func:`stewart_twin.live.session.run_live`,
+    (:func:`run_closed_loop`) and the live loop (:func:`stewart_twin.live.realtime.run_live`,
     samples arriving from the network) drive the same object: ``reset(first)`` once, then
     ``step(sample)`` every ``dt_s`` seconds, then optionally ``park()`` at the end. ``step``
     never lets a washout exception stop the platform: the period runs with no command (the

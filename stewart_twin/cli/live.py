@@ -3,7 +3,7 @@
 Listens for cue packets (``fgnetfdm://``, ``xplane11://``, ``xplane12://`` or ``line://``
 HOST:PORT, bound to 127.0.0.1 unless HOST is given; formats in
 :mod:`stewart_twin.live.protocols`), runs the washout, the safety layer and the MuJoCo twin in
-real time (:mod:`stewart_twin.live.session`), optionally sends the leg lengths and pose each
+real time (:mod:`stewart_twin.live.realtime`), optionally sends the leg lengths and pose each
 tick (``--send udp://HOST:PORT``, formats in :mod:`stewart_twin.live.sender`) and streams to
 rerun (``--rerun serve`` on 127.0.0.1, or ``spawn``). The run starts with the first valid
 packet and ends after ``--duration-s`` or on Ctrl-C / SIGTERM: the platform parks through the
@@ -30,7 +30,7 @@ from types import FrameType
 
 from stewart_twin.cli.run import PHYSICS_ERRORS, _positive, add_common, check_out_dir
 from stewart_twin.core.threads import single_threaded_blas
-from stewart_twin.live.session import LIVE_WASHOUTS, LiveConfig, LiveResult, run_live
+from stewart_twin.live.realtime import LIVE_WASHOUTS, LiveConfig, LiveResult, run_live
 from stewart_twin.platform.safety import SafetyParams
 from stewart_twin.viz.live_stream import RERUN_MODES
 

@@ -100,7 +100,7 @@ class LiveStream:
     def __call__(
         self, k: int, t_s: float, reading: Any, legs: LegCommand, cue: np.ndarray, state: int
     ) -> None:
-        """Tick hook of :func:`stewart_twin.live.session.run_live`."""
+        """Tick hook of :func:`stewart_twin.live.realtime.run_live`."""
         if k % self.every:
             return
         rec, geom = self._rec, self._geom

@@ -16,9 +16,9 @@ from stewart_twin.cli import main as cli_main
 from stewart_twin.core.frames import FT_TO_M, GRAVITY_MPS2
 from stewart_twin.live.jsbsim_feed import JSBSimFeed
 from stewart_twin.live.protocols import CuePacket, encode_cue_line, encode_fgnetfdm
+from stewart_twin.live.realtime import STALE, LiveConfig, run_live
 from stewart_twin.live.receiver import Receiver
 from stewart_twin.live.sender import FLAG_ENGAGED, FLAG_PARKING, decode_binary
-from stewart_twin.live.session import STALE, LiveConfig, run_live
 from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths
 from stewart_twin.platform.safety import SafetyParams
 from stewart_twin.viz.outputs import read_timeseries
