@@ -15,12 +15,11 @@ import jsbsim
 import numpy as np
 import pytest
 
-from stewart_twin.core.frames import GRAVITY_MPS2, euler_to_matrix
+from stewart_twin.core.frames import FT_TO_M, GRAVITY_MPS2, euler_to_matrix
 from stewart_twin.cues.aircraft.flight import fly, gust_series
 from stewart_twin.cues.aircraft.jsbsim_source import (
     AIRCRAFT,
     AIRCRAFT_DATA_DIR,
-    FT_M,
     Controls,
     FlightModel,
     make_socket_free_xml,
@@ -145,12 +144,12 @@ def test_pilot_specific_force_matches_finite_differenced_inertial_velocity():
         w_i = np.array([model[f"velocities/{a}i-rad_sec"] for a in "pqr"])
         rmat = euler_to_matrix(s.euler_rad)
         v_ned = np.array([model[f"velocities/v-{a}-fps"] for a in ("north", "east", "down")])
-        v_eye.append((v_ned + rmat @ np.cross(w_i, r_ft)) * FT_M)
+        v_eye.append((v_ned + rmat @ np.cross(w_i, r_ft)) * FT_TO_M)
         f_p.append(s.f_pilot_mps2)
         f_cg.append(s.f_cg_mps2)
         euler.append(s.euler_rad)
-        g_loc.append(model["accelerations/gravity-ft_sec2"] * FT_M)
-        lagged.append([model[f"accelerations/a-pilot-{a}-ft_sec2"] * FT_M for a in "xyz"])
+        g_loc.append(model["accelerations/gravity-ft_sec2"] * FT_TO_M)
+        lagged.append([model[f"accelerations/a-pilot-{a}-ft_sec2"] * FT_TO_M for a in "xyz"])
     v_eye, f_p, f_cg, euler = map(np.array, (v_eye, f_p, f_cg, euler))
     dt = model.dt_s
     a_ned = (v_eye[2:] - v_eye[:-2]) / (2 * dt)

@@ -32,7 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stewart_twin.cues.aircraft.jsbsim_source import FT_M, KT_MPS
+from stewart_twin.core.frames import FT_TO_M
+from stewart_twin.cues.aircraft.jsbsim_source import KT_MPS
 
 TURBULENCE_MODELS: tuple[str, ...] = ("gusts", "dryden", "tustin")
 """``gusts``: ``flight.gust_series``; ``dryden`` / ``tustin``: JSBSim's MIL-F-8785C models."""
@@ -45,7 +46,7 @@ DEFAULT_WIND_20FT_KT: dict[str, float] = {"light": 15.0, "moderate": 30.0, "seve
 """Wind 20 ft above ground of each level (kt), MIL-F-8785C 3.7.2.2 (low-altitude intensity)."""
 JSBSIM_SEED_RANGE: tuple[int, int] = (1, 2**31 - 2)
 """Seeds of JSBSim's generator that give distinct sequences (0 and 2**31 - 1 repeat seed 1)."""
-KT_FPS: float = KT_MPS / FT_M
+KT_FPS: float = KT_MPS / FT_TO_M
 """Feet per second per knot."""
 
 

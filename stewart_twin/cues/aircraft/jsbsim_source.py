@@ -36,8 +36,6 @@ from stewart_twin.core.frames import FT_TO_M, GRAVITY_MPS2
 
 F64 = NDArray[np.float64]
 
-FT_M: float = FT_TO_M
-"""Metres per foot (:data:`stewart_twin.core.frames.FT_TO_M`)."""
 KT_MPS: float = 1852.0 / 3600.0
 """Metres per second per knot."""
 
@@ -501,8 +499,8 @@ class FlightModel:
             phi -= 2.0 * math.pi
         return FlightState(
             t_s=self._k * self.dt_s,
-            f_pilot_mps2=np.array([fx + ax, fy + ay, fz + az]) * FT_M,
-            f_cg_mps2=np.array([fx, fy, fz]) * FT_M,
+            f_pilot_mps2=np.array([fx + ax, fy + ay, fz + az]) * FT_TO_M,
+            f_cg_mps2=np.array([fx, fy, fz]) * FT_TO_M,
             omega_rad_s=np.array(
                 [v["velocities/p-rad_sec"], v["velocities/q-rad_sec"], v["velocities/r-rad_sec"]]
             ),
@@ -511,10 +509,10 @@ class FlightModel:
             beta_rad=v["aero/beta-rad"],
             gamma_rad=v["flight-path/gamma-rad"],
             airspeed_kts=v["velocities/vc-kts"],
-            true_airspeed_mps=v["velocities/vt-fps"] * FT_M,
-            altitude_m=v["position/h-sl-ft"] * FT_M,
-            altitude_agl_m=v["position/h-agl-ft"] * FT_M,
-            nz_g=-fz * FT_M / GRAVITY_MPS2,
+            true_airspeed_mps=v["velocities/vt-fps"] * FT_TO_M,
+            altitude_m=v["position/h-sl-ft"] * FT_TO_M,
+            altitude_agl_m=v["position/h-agl-ft"] * FT_TO_M,
+            nz_g=-fz * FT_TO_M / GRAVITY_MPS2,
         )
 
     def eyepoint_from_cg_ft(

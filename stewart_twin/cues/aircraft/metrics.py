@@ -15,8 +15,6 @@ from stewart_twin.cues.aircraft.pilot import (
     faa_upset_met,
 )
 
-_FT = FT_TO_M
-
 
 @dataclass(frozen=True)
 class FlightMetrics:
@@ -110,8 +108,8 @@ def flight_metrics(cues: AircraftCues, upset: str) -> FlightMetrics:
         peak_pilot_nz_g=float(nz_pilot.max()),
         min_pilot_nz_g=float(nz_pilot.min()),
         peak_pilot_f_g=float(np.linalg.norm(cues.f_mps2, axis=1).max() / GRAVITY_MPS2),
-        min_altitude_agl_ft=float(cues.extras["altitude_agl_m"].min() / _FT),
-        altitude_loss_ft=float((alt[0] - alt.min()) / _FT),
+        min_altitude_agl_ft=float(cues.extras["altitude_agl_m"].min() / FT_TO_M),
+        altitude_loss_ft=float((alt[0] - alt.min()) / FT_TO_M),
         recovered_time_s=recovered_time,
         recovery_time_s=None if recovered_time is None else recovered_time - float(cues.t_s[k]),
         end_phi_deg=math.degrees(phi[-1]),
