@@ -221,6 +221,16 @@ class MPCParams:
         forces are common and tilt coordination needs to expect them), rates decaying in
         0.5 s (a held rate would predict an ever-growing attitude whose tilt the platform would
         have to cancel, making every rotational cue look expensive).
+    causal_sustained_s : 6 floats (or one)
+        Causal mode: time constant (s) of a first-order low-pass of the cue deviation whose
+        output is the *sustained* part, predicted as above (held or decaying with
+        ``causal_decay_s``); the rest of the present cue (cue - low-pass) is a *transient*
+        that decays with ``causal_transient_s``. 0 (default): the whole present cue is
+        sustained. Broadband input (turbulence) has little sustained part, so the plan does
+        not tilt the platform for a force that reverses within a second; the slow forces of
+        an upset pass the low-pass after about one time constant (docs/design-notes.md).
+    causal_transient_s : 6 floats (or one)
+        Decay time constant (s) of the transient part, > 0. Default 0.3 s.
     solver : str
         ``"daqp"`` (native workspace, warm) or ``"daqp-cold"``
         (:func:`~stewart_twin.washout.qp.make_backend`); other solvers are passed as a backend.
@@ -267,6 +277,8 @@ class MPCParams:
     yaw_frame: bool = True
     reference: str = "causal"
     causal_decay_s: tuple[float, ...] = (math.inf, math.inf, math.inf, 0.5, 0.5, 0.5)
+    causal_sustained_s: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    causal_transient_s: tuple[float, ...] = (0.3, 0.3, 0.3, 0.3, 0.3, 0.3)
     solver: str = "daqp"
     time_budget_s: float | None = None
     max_shift_steps: int = 10
@@ -328,6 +340,20 @@ class MPCParams:
         dec = np.broadcast_to(np.asarray(self.causal_decay_s, dtype=float), (6,))
         chk("causal_decay_s", bool(np.all(dec > 0.0)), "6 numbers (or one) > 0, inf = hold")
         object.__setattr__(self, "causal_decay_s", tuple(float(x) for x in dec))
+        sus = np.broadcast_to(np.asarray(self.causal_sustained_s, dtype=float), (6,))
+        chk(
+            "causal_sustained_s",
+            bool(np.all(np.isfinite(sus)) and np.all((sus >= 0.0) & (sus <= 60.0))),
+            "6 numbers (or one) in [0, 60], 0 = the present cue is sustained",
+        )
+        object.__setattr__(self, "causal_sustained_s", tuple(float(x) for x in sus))
+        tra = np.broadcast_to(np.asarray(self.causal_transient_s, dtype=float), (6,))
+        chk(
+            "causal_transient_s",
+            bool(np.all(np.isfinite(tra)) and np.all(tra > 0.0)),
+            "6 finite numbers (or one) > 0",
+        )
+        object.__setattr__(self, "causal_transient_s", tuple(float(x) for x in tra))
         chk("solver", isinstance(self.solver, str) and bool(self.solver), "a solver name")
         chk(
             "time_budget_s",
@@ -477,7 +503,9 @@ class MPCProblem:
     ref_x: F64
     """(6N, 12): horizon reference from the reference filter state (causal mode)."""
     ref_u: F64
-    """(6N, 6): horizon reference from the held cue deviation (causal mode)."""
+    """(6N, 6): horizon reference from the sustained cue deviation (causal mode)."""
+    ref_u_transient: F64
+    """(6N, 6): horizon reference from the transient cue deviation (causal mode)."""
     jerk_h: F64 | None = None
     """(n_u, n_u): input-change penalty added to ``cost.h`` (None: ``w_jerk`` all zero)."""
     jerk_g0: F64 | None = None
@@ -513,19 +541,8 @@ def build_mpc_problem(
     box = box_rows(pred, pts, limits)
     rods = RodRows(pred, pts, geometry, params.rod_margin_m) if params.rods else None
     lb, ub = input_bounds(grid.n_moves, limits)
-    # Reference over the horizon for a held (optionally decaying) cue deviation.
-    steps = discretize_grid(ves.ss, grid.intervals_s)
-    n = grid.n_points
-    ref_x = np.empty((6 * n, 12))
-    ref_u = np.empty((6 * n, 6))
-    px, pu = np.eye(12), np.zeros((12, 6))
-    t_start = np.concatenate([[0.0], grid.times_s[:-1]])
-    for k, st in enumerate(steps):
-        decay = np.exp(-t_start[k] / np.asarray(params.causal_decay_s))
-        px = st.a @ px
-        pu = st.a @ pu + st.b * decay
-        ref_x[6 * k : 6 * k + 6] = ves.ss.c @ px
-        ref_u[6 * k : 6 * k + 6] = ves.ss.c @ pu
+    ref_x, ref_u = _reference_maps(ves, grid, params.causal_decay_s)
+    _, ref_u_transient = _reference_maps(ves, grid, params.causal_transient_s)
     jerk_h = jerk_g0 = None
     if any(w > 0.0 for w in params.w_jerk):
         jerk_h, jerk_g0 = jerk_cost(pred, params.jerk_weights(limits), dt_s)
@@ -542,9 +559,34 @@ def build_mpc_problem(
         ub,
         ref_x,
         ref_u,
+        ref_u_transient,
         jerk_h,
         jerk_g0,
     )
+
+
+def _reference_maps(
+    ves: VestibularModel, grid: PredictionGrid, decay_s: tuple[float, ...]
+) -> tuple[F64, F64]:
+    """Perceived reference at the grid points from the filter state and a decaying cue.
+
+    Returns ``(ref_x (6N, 12), ref_u (6N, 6))``: the reference is ``ref_x x_r + ref_u c`` for
+    a vestibular filter state ``x_r`` and a cue deviation ``c`` that decays as
+    ``exp(-t / decay_s)`` (``inf``: held) from the present on.
+    """
+    steps = discretize_grid(ves.ss, grid.intervals_s)
+    n = grid.n_points
+    ref_x = np.empty((6 * n, 12))
+    ref_u = np.empty((6 * n, 6))
+    px, pu = np.eye(12), np.zeros((12, 6))
+    t_start = np.concatenate([[0.0], grid.times_s[:-1]])
+    for k, st in enumerate(steps):
+        decay = np.exp(-t_start[k] / np.asarray(decay_s))
+        px = st.a @ px
+        pu = st.a @ pu + st.b * decay
+        ref_x[6 * k : 6 * k + 6] = ves.ss.c @ px
+        ref_u[6 * k : 6 * k + 6] = ves.ss.c @ pu
+    return ref_x, ref_u
 
 
 class MPCWashout:
@@ -599,6 +641,10 @@ class MPCWashout:
         self._b0 = p.pred.steps[0].b
         self._fxr = p.cost.fr @ p.ref_x
         self._fur = p.cost.fr @ p.ref_u
+        self._fut = p.cost.fr @ p.ref_u_transient
+        tau = np.asarray(self.params.causal_sustained_s)
+        # one-period gain of the sustained-part low-pass (1: the present cue is sustained)
+        self._lp_gain = np.where(tau > 0.0, -np.expm1(-self.dt_s / np.maximum(tau, 1e-300)), 1.0)
         m_box = p.box.a.shape[0]
         m_rod = p.rods.n_rows if p.rods is not None else 0
         prm = self.params
@@ -688,6 +734,7 @@ class MPCWashout:
         if not np.all(np.isfinite(u)):
             u = np.zeros(6)
         self._cue = u
+        self._cue_sus = u.copy()
         self._xr = self._ves_d.steady_state(u)
         self._x = np.zeros(N_STATES)
         self._u_prev = np.zeros(6)
@@ -728,6 +775,7 @@ class MPCWashout:
         u_new = cue_deviation(sample.f_mps2, sample.omega_rad_s)
         if np.all(np.isfinite(u_new)) and u_new.shape == (6,):
             self._cue = u_new
+            self._cue_sus = self._cue_sus + self._lp_gain * (u_new - self._cue_sus)
         else:
             st.fallbacks["bad_input"] += 1
         self._t_s = float(sample.t_s)
@@ -780,7 +828,9 @@ class MPCWashout:
         if self.params.reference == "preview":
             f = p.cost.fx @ xc + p.cost.fr @ self._reference_horizon()
         else:
-            f = p.cost.fx @ xc + self._fxr @ self._xr + self._fur @ self._cue
+            sus = self._cue_sus
+            f = p.cost.fx @ xc + self._fxr @ self._xr + self._fur @ sus
+            f += self._fut @ (self._cue - sus)
         if p.jerk_g0 is not None:
             f[:6] -= p.jerk_g0 * u_prev
         bl_box, bu_box = p.box.bounds(x0)
