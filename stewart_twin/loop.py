@@ -31,7 +31,9 @@ and saturation metrics, and summarised in ``metrics.json["park"]`` (parked, dura
 rate over the Table 1 threshold after the tail's first second, which still carries the run's
 own motion). ``safety`` holds episodes per intervention kind (plus ``actuator_saturation``:
 washout-rate samples with an actuator at >= 99.9 % of its forcerange, and
-``washout_exception`` if any), ``safety_steps_active`` the steps each was active.
+``washout_exception`` if any), ``safety_steps_active`` the steps each was active, and
+``safety_washout_phase`` the layer's activity on the washout's commands alone (cue record, no
+park ramp): steps with any intervention, their share, and the steps per kind.
 
 State fed to the MPC: by default the MPC runs on **its own prediction** of the platform state (the
 pose it commanded, integrated by its own model), not an oracle and not the twin's state. With
@@ -136,6 +138,17 @@ class LegStage:
         if self.safety is None:
             return {}
         return {str(k): int(v) for k, v in dict(getattr(self.safety, "steps_active", {})).items()}
+
+    @property
+    def washout_phase_activity(self) -> dict[str, object]:
+        """Steps with any intervention, and per kind, before the park ramp (empty: no layer)."""
+        log = getattr(self.safety, "log", None)
+        if log is None:
+            return {}
+        snap = log.before_park
+        if snap is None:
+            snap = {"steps_any": log.steps_any, "steps_active": dict(log.steps_active)}
+        return {"steps_any": int(snap["steps_any"]), "steps_active": dict(snap["steps_active"])}
 
     @property
     def can_park(self) -> bool:
@@ -436,6 +449,21 @@ def _solver_metrics(washout: Washout) -> dict[str, Any] | None:
 
 SATURATION_FRACTION: float = 0.999
 """An actuator force at or beyond this fraction of its forcerange bound counts as saturated."""
+
+
+def _washout_phase(activity: dict[str, Any], n_steps: int) -> dict[str, Any] | None:
+    """``metrics["safety_washout_phase"]``: the safety layer's activity on the washout's
+    commands (the cue record, without the park ramp): steps with any intervention active,
+    their share of the record's steps, and the active steps of each kind that acted."""
+    if not activity:
+        return None
+    n_any = int(activity["steps_any"])
+    return {
+        "steps": int(n_steps),
+        "steps_any_active": n_any,
+        "active_fraction": n_any / n_steps if n_steps else 0.0,
+        "steps_active": {k: int(v) for k, v in activity["steps_active"].items() if v},
+    }
 
 
 def _saturated(force: F64, force_range: Any) -> NDArray[np.bool_]:
@@ -1049,6 +1077,7 @@ def build_metrics(
         "realtime_factor": float(duration / wall_s) if wall_s > 0 else None,
     }
     metrics["safety_steps_active"] = stage.steps_active
+    metrics["safety_washout_phase"] = _washout_phase(stage.washout_phase_activity, leg_cmd.shape[0])
     force_range = getattr(twin, "force_range_n", None)
     saturated = _saturated(all_force, force_range)
     metrics["safety"]["actuator_saturation"] = int(np.count_nonzero(saturated))

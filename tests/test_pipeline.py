@@ -251,3 +251,21 @@ def test_ideal_platform_score_is_reported_and_close_to_the_twin_for_gentle_motio
     assert ideal["score_command"] > 0 and ideal["score_limited"] > 0
     assert abs(res.score - ideal["score_limited"]) < 0.1 * res.score
     assert res.limited_pose is not None and res.limited_pose.shape == res.command.shape
+
+
+def test_safety_activity_of_the_washout_phase_excludes_the_park_ramp() -> None:
+    # a tilt far beyond Table 4 (0.6 rad pitch): the pose stage limits it for most of the run
+    res = pipeline.run_closed_loop(level_cues(3.0), TiltWashout(4, 0.6), washout_name="tilt")
+    m = res.metrics
+    phase = m["safety_washout_phase"]
+    assert phase["steps"] == len(res.t_s)
+    per_kind = phase["steps_active"]
+    assert per_kind.get("pose_pos_limit", 0) > 0
+    # a step with two kinds active counts once
+    assert max(per_kind.values()) <= phase["steps_any_active"] <= sum(per_kind.values())
+    assert phase["active_fraction"] == phase["steps_any_active"] / phase["steps"]
+    # the whole-run counts include the park ramp, the phase counts do not
+    for kind, n in per_kind.items():
+        assert n <= m["safety_steps_active"][kind]
+    quiet = pipeline.run_closed_loop(level_cues(2.0), "mpc").metrics["safety_washout_phase"]
+    assert quiet["steps_any_active"] == 0 and quiet["steps_active"] == {}

@@ -1,26 +1,29 @@
 """Coordinate search of the MPC's perceived-error weights ``q`` in the MuJoCo loop.
 
-Objective: the mean over the four FAA scenarios of the closed-loop score of the MPC divided by
-that of ``classical-tuned`` (both run here through :func:`stewart_twin.loop.run_closed_loop`),
-subject to zero commanded and measured leg violations (a candidate with any is infeasible).
+Objective: the mean over a set of flights (the four FAA scenarios, or with ``--spec`` an evenly
+spaced subset of ``--flights`` flights of a sweep spec's population, e.g. the bundled ``train``)
+of the closed-loop score of the MPC divided by that of ``classical-tuned`` (both run here
+through :func:`stewart_twin.loop.run_closed_loop`), subject to zero commanded and measured leg
+violations (a candidate with any is infeasible).
 The search is :func:`stewart_twin.analysis.tuning.pattern_search` on ``log q``: each sweep
 tries every weight times ``2**step`` and ``2**-step`` (``step`` = 1 at first), plus the
 combined move of every improving weight; the best move that gains more than 1e-4 is taken,
 otherwise the step halves. Deterministic (the loop is bit-identical); every sweep's runs are
 tasks of the batch engine (``--workers`` local processes, default the machine's cores, or the
 Dask scheduler at ``--address``), on cues flown once here and shared. The classical baseline was
-tuned on the same four scenarios (``stewart-twin tune``).
+tuned on the same flights' population (``stewart-twin tune [--spec train]``).
 
 Usage::
 
     .venv/bin/python tools/tune_mpc_weights.py [--start "(1.5,6,0.04,0.5,1,2)"] [--sweeps 3]
-        [--workers N] [--address ADDR] [--log FILE]
+        [--spec train --flights 24] [--workers N] [--address ADDR] [--log FILE]
 """
 
 from __future__ import annotations
 
 import argparse
 import ast
+import dataclasses
 import math
 import sys
 import time
@@ -29,7 +32,10 @@ from pathlib import Path
 import numpy as np
 
 from stewart_twin.analysis.tuning import pattern_search
+from stewart_twin.batch.spec import load_spec
+from stewart_twin.batch.sweep import FlightFailure, fly_task
 from stewart_twin.cli.dispatch import add_engine_arguments, make_engine
+from stewart_twin.cli.sweep import resolve_spec
 from stewart_twin.core.threads import single_threaded_blas
 from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
 from stewart_twin.loop import run_closed_loop
@@ -46,15 +52,31 @@ def _run(cues: object, q: tuple[float, ...] | None) -> tuple[float, int]:
     return float(m["score"]), int(m["legs"]["violations_cmd"] + m["legs"]["violations_measured"])
 
 
+def _flights(a: argparse.Namespace, engine: object) -> list[object]:
+    """The cues of the FAA four, or of ``a.flights`` evenly spaced flyable flights of a spec."""
+    if a.spec is None:
+        return [scenario_cues(resolve_scenario(s), dt_s=0.01) for s in FAA_SCENARIOS]
+    plan = load_spec(resolve_spec(a.spec))
+    cues = engine.map(fly_task, [f.scenario for f in plan.flights])
+    ok = [
+        dataclasses.replace(c, name=f"{f.scenario.name}-{f.flight_id}")
+        for f, c in zip(plan.flights, cues, strict=True)
+        if not isinstance(c, FlightFailure)
+    ]
+    idx = np.unique(np.linspace(0, len(ok) - 1, min(a.flights, len(ok))).round().astype(int))
+    return [ok[i] for i in idx]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--start", default=None, help="starting q (default: MPCParams().q)")
     ap.add_argument("--sweeps", type=int, default=3)
+    ap.add_argument("--spec", default=None, help="sweep spec (file or bundled name) to tune on")
+    ap.add_argument("--flights", type=int, default=24, help="flights of --spec used (default 24)")
     add_engine_arguments(ap)
     ap.add_argument("--log", type=Path, default=None)
     a = ap.parse_args()
 
-    scen = list(FAA_SCENARIOS)
     q0 = np.array(ast.literal_eval(a.start) if a.start else MPCParams().q, dtype=float)
     log = a.log.open("a") if a.log else None
 
@@ -71,7 +93,10 @@ def main() -> int:
     with single_threaded_blas(), make_engine(a) as engine:
         engine.check_workers()
         say(f"engine {engine.describe()}")
-        cues = [engine.scatter(scenario_cues(resolve_scenario(s), dt_s=0.01)) for s in scen]
+        flown = _flights(a, engine)
+        scen = [c.name for c in flown]
+        say(f"{len(flown)} flights: " + " ".join(scen))
+        cues = [engine.scatter(c) for c in flown]
 
         def runs(qs: list[tuple[float, ...] | None]) -> list[tuple[float, int]]:
             """Every scenario with each q, q-major (tasks take their flight from the cluster)."""

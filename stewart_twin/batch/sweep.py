@@ -25,7 +25,9 @@ per channel (surge, sway, heave, roll, pitch, yaw) ``<channel>_nrmse``, ``<chann
 0 when none; both m/s^2 for surge, sway, heave and rad/s for roll, pitch, yaw);
 ``legs_min_m``, ``legs_max_m`` (commanded and measured leg lengths, m); ``violations_cmd``
 (1 kHz set-points outside the rod stroke), ``violations_measured`` (100 Hz samples);
-``safety_interventions`` (episodes of all safety-layer kinds), ``actuator_saturation``
+``safety_interventions`` (episodes of all safety-layer kinds, park ramp included),
+``safety_active_fraction`` (share of the washout's steps, park ramp excluded, on which any
+intervention was active; empty without a safety layer), ``actuator_saturation``
 (samples); ``solver_fallbacks``, ``solver_p99_ms``, ``soft_solves`` (steps re-planned by the
 soft QP) and ``max_slack`` (its largest slack, in the slackened row's unit: m, m/s or m/s^2)
 (empty for washouts without a solver, or without a soft QP); ``wall_s`` (the run's own wall
@@ -73,6 +75,7 @@ METRIC_COLUMNS: tuple[str, ...] = (
         "violations_cmd",
         "violations_measured",
         "safety_interventions",
+        "safety_active_fraction",
         "actuator_saturation",
         "solver_fallbacks",
         "solver_p99_ms",
@@ -139,6 +142,7 @@ def metric_values(metrics: dict[str, Any]) -> dict[str, Any]:
         violations_cmd=legs["violations_cmd"],
         violations_measured=legs["violations_measured"],
         safety_interventions=int(sum(v for k, v in safety.items() if k != "actuator_saturation")),
+        safety_active_fraction=(metrics.get("safety_washout_phase") or {}).get("active_fraction"),
         actuator_saturation=int(safety.get("actuator_saturation", 0)),
         solver_fallbacks=solver.get("fallbacks") if solver else None,
         solver_p99_ms=solver.get("p99_ms") if solver else None,
@@ -492,6 +496,30 @@ def _f(x: str) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _sum_of(rows: list[dict[str, str]], col: str) -> int | None:
+    """Sum of an integer column over the rows where it is filled (None: nowhere)."""
+    vals = [int(float(r[col])) for r in rows if r.get(col)]
+    return int(sum(vals)) if vals else None
+
+
+def _max_of(rows: list[dict[str, str]], col: str) -> float | None:
+    """Largest value of a float column over the rows where it is filled (None: nowhere)."""
+    vals = [float(r[col]) for r in rows if r.get(col)]
+    return max(vals) if vals else None
+
+
+def _peak_share(
+    num: dict[str, dict[str, str]], den: dict[str, dict[str, str]], flights: list[str]
+) -> dict[str, float | None]:
+    """Per channel, the share of ``flights`` where ``num``'s peak error is <= ``den``'s."""
+    out: dict[str, float | None] = {}
+    for c in CHANNELS:
+        col = f"{c}_peak_error"
+        le = [float(num[f][col]) <= float(den[f][col]) for f in flights]
+        out[c] = float(np.mean(le)) if le else None
+    return out
+
+
 def _quantiles(x: np.ndarray) -> dict[str, float | None]:
     if x.size == 0:
         return {"n": 0, "mean": None, "p10": None, "median": None, "p90": None}
@@ -524,8 +552,10 @@ def summarise(
     ok_rows = [r for r in rows if r["status"] == "ok"]
     variants: dict[str, Any] = {}
     scores: dict[str, dict[str, float]] = {lab: {} for lab in labels}
+    by_flight: dict[str, dict[str, dict[str, str]]] = {lab: {} for lab in labels}
     for r in ok_rows:
         scores[r["variant"]][r["flight_id"]] = float(r["score"])
+        by_flight[r["variant"]][r["flight_id"]] = r
     for lab, var in zip(labels, plan.variants, strict=True):
         mine = [r for r in rows if r["variant"] == lab]
         okm = [r for r in mine if r["status"] == "ok"]
@@ -540,6 +570,10 @@ def summarise(
             "runs_with_safety_interventions": int(
                 sum(int(r["safety_interventions"]) > 0 for r in okm)
             ),
+            "safety_active_fraction_max": _max_of(okm, "safety_active_fraction"),
+            "solver_fallbacks": _sum_of(okm, "solver_fallbacks"),
+            "soft_solves": _sum_of(okm, "soft_solves"),
+            "max_slack": _max_of(okm, "max_slack"),
         }
     paired = []
     for j, b in enumerate(labels):
@@ -549,6 +583,7 @@ def summarise(
             entry = {"ratio": f"{b} / {a}", "numerator": b, "denominator": a}
             entry.update(_quantiles(ratio))
             entry["share_below_1"] = float(np.mean(ratio < 1.0)) if ratio.size else None
+            entry["peak_error_share_le"] = _peak_share(by_flight[b], by_flight[a], common)
             paired.append(entry)
     worst: dict[str, list[dict[str, Any]]] = {}
     for lab in labels:

@@ -25,7 +25,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compare": ("stewart_twin.cli.compare", "run scenarios with every washout; report"),
     "sweep": ("stewart_twin.cli.sweep", "run a population of flights through washouts"),
     "omct": ("stewart_twin.cli.omct", "ICAO objective motion cueing test of a washout"),
-    "tune": ("stewart_twin.cli.tune", "tune the classical washout on the FAA scenarios"),
+    "tune": (
+        "stewart_twin.cli.tune",
+        "tune the classical washout on the FAA scenarios or a population",
+    ),
     "live": ("stewart_twin.cli.live", "run the twin live beside a flight simulator (UDP)"),
 }
 

@@ -1,4 +1,8 @@
-"""``stewart-twin tune``: tune the classical washout on the FAA scenarios (fast linear path)."""
+"""``stewart-twin tune``: tune the classical washout on a set of flights (fast linear path).
+
+The flights are the four FAA scenarios, or the population of a sweep spec (``--spec train``:
+tune on the bundled train population, report on the test one).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from stewart_twin.cli.dispatch import add_engine_arguments, make_engine
+from stewart_twin.cli.sweep import resolve_spec
 from stewart_twin.registry import TUNED_PATH
 
 if TYPE_CHECKING:
@@ -27,6 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("pattern", "de"),
         default="pattern",
         help="compass pattern search from the defaults (default) or differential evolution",
+    )
+    parser.add_argument(
+        "--spec",
+        default=None,
+        help="tune on this sweep spec's population (a TOML file, or a bundled one by name: "
+        "train, test) instead of the four FAA scenarios",
     )
     add_engine_arguments(parser)
     parser.add_argument(
@@ -54,6 +65,7 @@ def main(args: argparse.Namespace) -> int:
         TUNED_BOUNDS,
         evaluate,
         load_faa_data,
+        load_population_data,
         tune,
     )
     from stewart_twin.core.errors import UserError
@@ -62,11 +74,22 @@ def main(args: argparse.Namespace) -> int:
 
     if args.popsize < 1 or args.maxiter < 1:
         raise UserError("--popsize and --maxiter must be >= 1")
-    print("tune: flying the four FAA scenarios ...", flush=True)
-    data = load_faa_data()
     with make_engine(args) as engine:
         engine.check_workers()
         print(f"tune: engine {engine.describe()}", flush=True)
+        if args.spec is None:
+            print("tune: flying the four FAA scenarios ...", flush=True)
+            data, failed = load_faa_data(), []
+            flights = "the FAA scenarios"
+        else:
+            spec = resolve_spec(args.spec)
+            print(f"tune: flying the population of {spec.name} ...", flush=True)
+            data, failed = load_population_data(spec, engine)
+            flights = f"the {len(data)} flights of sweep spec {spec.name}"
+            for line in failed:
+                print(f"tune: skipped (not flyable) {line}", flush=True)
+            if not data:
+                raise UserError(f"{spec}: no flight of the population could be flown")
         res = tune(
             data,
             seed=args.seed,
@@ -83,7 +106,9 @@ def main(args: argparse.Namespace) -> int:
         "name": "classical-tuned",
         "generated_by": "stewart-twin tune",
         "settings": res.settings | {"n_evaluations": res.n_evaluations},
-        "objective": "mean over the FAA scenarios of the fast-path score; zero rod violations "
+        "flights": flights,
+        "flights_not_flyable": failed,
+        "objective": f"mean over {flights} of the fast-path score; zero rod violations "
         f"(exact IK, margin {ROD_MARGIN_M} m)",
         "bounds": {k: list(v) for k, v in TUNED_BOUNDS.items()},
         "gain_floor_fraction": GAIN_FLOOR_FRACTION,

@@ -273,15 +273,21 @@ def report_markdown(plan: Any, result: Any, summary: dict[str, Any], figures: li
         "## Score per washout",
         "",
         "| variant | n | failed | median | p10 | p90 | mean | runs with safety interventions "
-        "| rod violations (cmd / measured) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| largest safety-active share | rod violations (cmd / measured) | solver fallbacks "
+        "| soft solves (max slack) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for lab, v in s["variants"].items():
         q = v["score"]
+        soft = v.get("soft_solves")
+        soft_txt = "-" if soft is None else f"{soft} ({_fmt(v.get('max_slack'), 4)})"
+        fb = v.get("solver_fallbacks")
         lines.append(
             f"| {lab} | {q['n']} | {v['failed']} | {_fmt(q['median'])} | {_fmt(q['p10'])} | "
             f"{_fmt(q['p90'])} | {_fmt(q['mean'])} | {v['runs_with_safety_interventions']} | "
-            f"{v['violations_cmd']} / {v['violations_measured']} |"
+            f"{_fmt(v.get('safety_active_fraction_max'), 4)} | "
+            f"{v['violations_cmd']} / {v['violations_measured']} | "
+            f"{'-' if fb is None else fb} | {soft_txt} |"
         )
     axes_of = {lab: v["axes"] for lab, v in s["variants"].items() if v["axes"]}
     if axes_of:
@@ -295,13 +301,17 @@ def report_markdown(plan: Any, result: Any, summary: dict[str, Any], figures: li
             "Per flight flown by both (score of the first / score of the second); share < 1: "
             "flights where the first is better.",
             "",
-            "| ratio | flights | p10 | median | p90 | share < 1 |",
-            "|---|---|---|---|---|---|",
+            "Peak error <=: per channel (surge, sway, heave, roll, pitch, yaw), the share of "
+            "flights where the first's largest perceived error is at most the second's.",
+            "",
+            "| ratio | flights | p10 | median | p90 | share < 1 | peak error <= |",
+            "|---|---|---|---|---|---|---|",
         ]
         for p in s["paired"]:
+            peak = " / ".join(_fmt(v, 2) for v in (p.get("peak_error_share_le") or {}).values())
             lines.append(
                 f"| {p['ratio']} | {p['n']} | {_fmt(p['p10'])} | {_fmt(p['median'])} | "
-                f"{_fmt(p['p90'])} | {_fmt(p['share_below_1'], 2)} |"
+                f"{_fmt(p['p90'])} | {_fmt(p['share_below_1'], 2)} | {peak or '-'} |"
             )
     lines += ["", *jolt_markdown(jolt_summary(result.rows, list(s["variants"])))]
     lines += ["## Worst flights", ""]

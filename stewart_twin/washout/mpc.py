@@ -59,6 +59,7 @@ from stewart_twin.platform.kinematics import (
     pose_rate_jacobian,
 )
 from stewart_twin.washout.base import PoseCommand
+from stewart_twin.washout.cue_split import CueSplit
 from stewart_twin.washout.platform_model import (
     N_STATES,
     POS,
@@ -221,14 +222,18 @@ class MPCParams:
         forces are common and tilt coordination needs to expect them), rates decaying in
         0.5 s (a held rate would predict an ever-growing attitude whose tilt the platform would
         have to cancel, making every rotational cue look expensive).
-    causal_sustained_s : 6 floats (or one)
-        Causal mode: time constant (s) of a first-order low-pass of the cue deviation whose
-        output is the *sustained* part, predicted as above (held or decaying with
-        ``causal_decay_s``); the rest of the present cue (cue - low-pass) is a *transient*
-        that decays with ``causal_transient_s``. 0 (default): the whole present cue is
-        sustained. Broadband input (turbulence) has little sustained part, so the plan does
-        not tilt the platform for a force that reverses within a second; the slow forces of
-        an upset pass the low-pass after about one time constant (docs/design-notes.md).
+    causal_sustained_s, causal_rough_thr : 6 floats (or one)
+        Causal mode: the present cue deviation is split
+        (:class:`~stewart_twin.washout.cue_split.CueSplit`) into a *sustained* part,
+        predicted as above (held or decaying with ``causal_decay_s``), and a *transient*
+        rest that decays with ``causal_transient_s``. A smooth cue is all sustained; a
+        rough one (RMS above ``causal_rough_hz`` over the last 2 s of ``causal_rough_thr``
+        Table 1 thresholds makes it half) is sustained only as its low-pass of time constant
+        ``causal_sustained_s`` (s). Broadband input (turbulence) then does not make the
+        plan tilt or rotate the platform for a force that reverses within a second.
+        ``causal_sustained_s`` 0 or ``causal_rough_thr`` inf: all of the cue is sustained.
+        Default: surge and sway split (3 s, 1.5 thresholds at 1 Hz); heave (sustained pulls
+        whose onsets read as rough) and the rates not (docs/design-notes.md).
     causal_transient_s : 6 floats (or one)
         Decay time constant (s) of the transient part, > 0. Default 0.3 s.
     solver : str
@@ -277,8 +282,10 @@ class MPCParams:
     yaw_frame: bool = True
     reference: str = "causal"
     causal_decay_s: tuple[float, ...] = (math.inf, math.inf, math.inf, 0.5, 0.5, 0.5)
-    causal_sustained_s: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    causal_sustained_s: tuple[float, ...] = (3.0, 3.0, 0.0, 0.0, 0.0, 0.0)
     causal_transient_s: tuple[float, ...] = (0.3, 0.3, 0.3, 0.3, 0.3, 0.3)
+    causal_rough_thr: tuple[float, ...] = (math.inf,) * 6
+    causal_rough_hz: float = 1.0
     solver: str = "daqp"
     time_budget_s: float | None = None
     max_shift_steps: int = 10
@@ -354,6 +361,10 @@ class MPCParams:
             "6 finite numbers (or one) > 0",
         )
         object.__setattr__(self, "causal_transient_s", tuple(float(x) for x in tra))
+        rgh = np.broadcast_to(np.asarray(self.causal_rough_thr, dtype=float), (6,))
+        chk("causal_rough_thr", bool(np.all(rgh > 0.0)), "6 numbers (or one) > 0, inf = off")
+        object.__setattr__(self, "causal_rough_thr", tuple(float(x) for x in rgh))
+        chk("causal_rough_hz", 0.05 <= self.causal_rough_hz <= 20.0, "in [0.05, 20] Hz")
         chk("solver", isinstance(self.solver, str) and bool(self.solver), "a solver name")
         chk(
             "time_budget_s",
@@ -420,8 +431,10 @@ class MPCStats:
         Largest exact-IK rod-length violation of a realised pose (m) (0 = within
         ``[rod_min, rod_max]``).
     recoveries : int
-        Solves in recovery mode: the present state broke the leg-speed bound or the rod
-        stopping envelope, so that QP kept only its position rows.
+        Solves in recovery mode (only without a soft QP, ``soft_price=None``): the present
+        state broke the leg-speed bound or the rod stopping envelope, so that QP kept only
+        its position rows. With the soft QP such a state is re-planned with slack instead
+        (dropping the rows let the state run further out: docs/design-notes.md).
     soft_solves : int
         Steps whose hard QP was infeasible and whose plan came from the soft QP
         (:mod:`~stewart_twin.washout.soft_qp`) instead of a fallback.
@@ -642,9 +655,13 @@ class MPCWashout:
         self._fxr = p.cost.fr @ p.ref_x
         self._fur = p.cost.fr @ p.ref_u
         self._fut = p.cost.fr @ p.ref_u_transient
-        tau = np.asarray(self.params.causal_sustained_s)
-        # one-period gain of the sustained-part low-pass (1: the present cue is sustained)
-        self._lp_gain = np.where(tau > 0.0, -np.expm1(-self.dt_s / np.maximum(tau, 1e-300)), 1.0)
+        self._split = CueSplit(
+            self.dt_s,
+            np.asarray(self.params.causal_sustained_s),
+            np.asarray(self.params.causal_rough_thr),
+            TABLE1.all6,
+            rough_hz=self.params.causal_rough_hz,
+        )
         m_box = p.box.a.shape[0]
         m_rod = p.rods.n_rows if p.rods is not None else 0
         prm = self.params
@@ -734,7 +751,7 @@ class MPCWashout:
         if not np.all(np.isfinite(u)):
             u = np.zeros(6)
         self._cue = u
-        self._cue_sus = u.copy()
+        self._split.reset(u)
         self._xr = self._ves_d.steady_state(u)
         self._x = np.zeros(N_STATES)
         self._u_prev = np.zeros(6)
@@ -775,7 +792,7 @@ class MPCWashout:
         u_new = cue_deviation(sample.f_mps2, sample.omega_rad_s)
         if np.all(np.isfinite(u_new)) and u_new.shape == (6,):
             self._cue = u_new
-            self._cue_sus = self._cue_sus + self._lp_gain * (u_new - self._cue_sus)
+            self._split.update(u_new)
         else:
             st.fallbacks["bad_input"] += 1
         self._t_s = float(sample.t_s)
@@ -828,7 +845,7 @@ class MPCWashout:
         if self.params.reference == "preview":
             f = p.cost.fx @ xc + p.cost.fr @ self._reference_horizon()
         else:
-            sus = self._cue_sus
+            sus = self._split.sustained
             f = p.cost.fx @ xc + self._fxr @ self._xr + self._fur @ sus
             f += self._fut @ (self._cue - sus)
         if p.jerk_g0 is not None:
@@ -863,12 +880,16 @@ class MPCWashout:
             m3 = m2 + self._m_rod
             brake = None
             jac = pose_rate_jacobian(pbar, self.geometry)
-            # Recovery: a state that already breaks the leg-speed bound or the stopping
-            # envelope (only after fallbacks or an absurd accepted plan) would make those rows
-            # infeasible for many steps; then this step keeps only the position rows
-            # (Table 4 + rods).
+            # Recovery without a soft QP: a state that already breaks the leg-speed bound or
+            # the stopping envelope (after fallbacks or an absurd accepted plan) would make
+            # those rows infeasible for many steps; then this step keeps only the position
+            # rows (Table 4 + rods). With the soft QP, the rows stay and slack re-plans.
             jv0 = np.abs(jac[0] @ x0[VEL])
-            recover = prm.leg_vel_max_mps is not None and float(jv0.max()) > prm.leg_vel_max_mps
+            recover = (
+                prm.soft_price is None
+                and prm.leg_vel_max_mps is not None
+                and float(jv0.max()) > prm.leg_vel_max_mps
+            )
             if prm.rod_brake_acc_mps2 is not None and not recover:
                 c0 = self.dt_s + 0.5 * max(
                     float((np.abs(x0[VEL]) / self.limits.acc_max).max()),
@@ -877,7 +898,9 @@ class MPCWashout:
                 g0 = self._ll0 + c0 * (jac[0] @ x0[VEL])
                 m1 = min(prm.rod_margin_first_m, p.rods.margin_m)
                 geo = self.geometry
-                recover = bool(np.any(g0 < geo.rod_min_m + m1) or np.any(g0 > geo.rod_max_m - m1))
+                recover = prm.soft_price is None and bool(
+                    np.any(g0 < geo.rod_min_m + m1) or np.any(g0 > geo.rod_max_m - m1)
+                )
             self.stats.recoveries += int(recover)
             if prm.rod_brake_acc_mps2 is not None and not recover:
                 # Seconds of travel a leg needs to stop, as the safety layer plans it: one

@@ -36,6 +36,11 @@ class InterventionLog:
         Steps on which it was active.
     events : list of (t_s, kind)
         Onsets, in order (plus non-counted markers such as ``park``).
+    steps_any : int
+        Steps on which at least one intervention was active.
+    before_park : dict or None
+        ``steps_any`` and ``steps_active`` as they stood when ``park`` was marked (the washout
+        phase of a run, without the layer's own ramp back to park); None before that.
     """
 
     def __init__(self) -> None:
@@ -46,12 +51,18 @@ class InterventionLog:
         self.counters: dict[str, int] = dict.fromkeys(COUNTER_KINDS, 0)
         self.steps_active: dict[str, int] = dict.fromkeys(COUNTER_KINDS, 0)
         self.events: list[tuple[float, str]] = []
+        self.steps_any = 0
+        self.before_park: dict[str, object] | None = None
         self._active: set[str] = set()
+        self._any_t: float | None = None
 
     def flag(self, kind: str, on: bool, t_s: float) -> None:
         """Record whether ``kind`` is active on the step ending at ``t_s``."""
         if on:
             self.steps_active[kind] += 1
+            if t_s != self._any_t:
+                self.steps_any += 1
+                self._any_t = t_s
             if kind not in self._active:
                 self._active.add(kind)
                 self.counters[kind] += 1
@@ -60,5 +71,10 @@ class InterventionLog:
             self._active.discard(kind)
 
     def mark(self, t_s: float, kind: str) -> None:
-        """Log a non-counted event (e.g. ``park``)."""
+        """Log a non-counted event (e.g. ``park``, which also snapshots :attr:`before_park`)."""
         self.events.append((t_s, kind))
+        if kind == "park" and self.before_park is None:
+            self.before_park = {
+                "steps_any": self.steps_any,
+                "steps_active": dict(self.steps_active),
+            }
