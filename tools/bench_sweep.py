@@ -10,6 +10,10 @@
    tasks' compute intervals in Dask's task stream (flights and runs); wall is the sweep's.
 3. Driver capacity: completions per second of a trivial task through one driver.
 4. Task-time percentiles and result sizes (for a scaling estimate on paper).
+5. The machine's own ceiling for this work, without the engine: one process flying the sweep's
+   first flight and running it through both washouts ``--copies`` times alone, then ``N`` such
+   processes at once; ``N t_alone / t_together`` is the most any scheduler could get from N
+   workers here (shared caches, memory bandwidth and a virtual machine's CPU time set it).
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ from __future__ import annotations
 import argparse
 import operator
 import pickle
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -98,6 +104,40 @@ def bench_sweep(spec: Path, workers: int, tmp: Path) -> dict[str, float | list[f
     }
 
 
+_COPY = """\
+import sys, time
+from stewart_twin.batch.spec import load_spec
+from stewart_twin.batch.sweep import fly_task, run_task
+plan = load_spec(sys.argv[1])
+t0 = time.perf_counter()
+for _ in range(int(sys.argv[2])):
+    cues = fly_task(plan.flights[0].scenario)
+    for v in plan.variants:
+        run_task(cues, v)
+print(time.perf_counter() - t0)
+"""
+
+
+def bench_ceiling(spec: Path, workers: int, copies: int) -> dict[str, float]:
+    """Wall time of the same serial job alone and as ``workers`` simultaneous processes."""
+
+    def together(n: int) -> list[float]:
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", _COPY, str(spec), str(copies)],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            for _ in range(n)
+        ]
+        return [float(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+
+    alone = together(1)[0]
+    many = together(workers)
+    mean = float(np.mean(many))
+    return {"alone_s": alone, "together_s": mean, "ceiling": workers * alone / mean}
+
+
 def bench_trivial(workers: int, n: int) -> float:
     """Completions per second of a trivial task through one driver."""
     with Engine(workers=workers) as engine:
@@ -112,12 +152,14 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=40, help="runs of the sweep (default 40)")
     ap.add_argument("--workers", type=int, default=2, help="workers to compare with 1")
     ap.add_argument("--trivial", type=int, default=2000, help="trivial tasks (default 2000)")
+    ap.add_argument("--copies", type=int, default=4, help="jobs per process of the ceiling (4)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as d:
         tmp = Path(d)
         spec = _spec(tmp, args.runs)
         one = bench_sweep(spec, 1, tmp)
         many = bench_sweep(spec, args.workers, tmp)
+        ceil = bench_ceiling(spec, args.workers, args.copies)
     print(f"sweep of {one['runs']} runs ({one['failed']} failed), short flights (10 s)")
     print("workers | cluster start s | sweep wall s | runs/s | busy s | engine overhead")
     for r in (one, many):
@@ -128,6 +170,14 @@ def main() -> None:
     print(
         f"throughput ratio {args.workers} / 1 workers: {many['runs_per_s'] / one['runs_per_s']:.2f}"
     )
+    print(
+        f"machine ceiling without the engine: one job alone {ceil['alone_s']:.2f} s, "
+        f"{args.workers} at once {ceil['together_s']:.2f} s each -> {ceil['ceiling']:.2f} x; "
+        f"engine ratio / ceiling {many['runs_per_s'] / one['runs_per_s'] / ceil['ceiling']:.3f}"
+    )
+    one_runs = np.mean(one["run_task_s"]) if one["run_task_s"] else float("nan")
+    many_runs = np.mean(many["run_task_s"]) if many["run_task_s"] else float("nan")
+    print(f"mean run task s: 1 worker {one_runs:.3f}, {args.workers} workers {many_runs:.3f}")
     print(f"run task s    ({args.workers} workers): {_pct(many['run_task_s'])}")
     print(f"flight task s ({args.workers} workers): {_pct(many['flight_task_s'])}")
     kb = many["cues_bytes"] / 1e3

@@ -232,8 +232,10 @@ class MPCParams:
         ``causal_sustained_s`` (s). Broadband input (turbulence) then does not make the
         plan tilt or rotate the platform for a force that reverses within a second.
         ``causal_sustained_s`` 0 or ``causal_rough_thr`` inf: all of the cue is sustained.
-        Default: surge and sway split (3 s, 1.5 thresholds at 1 Hz); heave (sustained pulls
-        whose onsets read as rough) and the rates not (docs/design-notes.md).
+        Default off (``causal_rough_thr`` inf). For broadband input set
+        ``causal_rough_thr=1.5``: with the default ``causal_sustained_s`` that splits surge
+        and sway (3 s), not heave (its pull onsets read as rough) nor the rates; it is not
+        the default because violent steps then read as transients (docs/design-notes.md).
     causal_transient_s : 6 floats (or one)
         Decay time constant (s) of the transient part, > 0. Default 0.3 s.
     solver : str
@@ -884,23 +886,7 @@ class MPCWashout:
             # the stopping envelope (after fallbacks or an absurd accepted plan) would make
             # those rows infeasible for many steps; then this step keeps only the position
             # rows (Table 4 + rods). With the soft QP, the rows stay and slack re-plans.
-            jv0 = np.abs(jac[0] @ x0[VEL])
-            recover = (
-                prm.soft_price is None
-                and prm.leg_vel_max_mps is not None
-                and float(jv0.max()) > prm.leg_vel_max_mps
-            )
-            if prm.rod_brake_acc_mps2 is not None and not recover:
-                c0 = self.dt_s + 0.5 * max(
-                    float((np.abs(x0[VEL]) / self.limits.acc_max).max()),
-                    float(jv0.max()) / prm.rod_brake_acc_mps2,
-                )
-                g0 = self._ll0 + c0 * (jac[0] @ x0[VEL])
-                m1 = min(prm.rod_margin_first_m, p.rods.margin_m)
-                geo = self.geometry
-                recover = prm.soft_price is None and bool(
-                    np.any(g0 < geo.rod_min_m + m1) or np.any(g0 > geo.rod_max_m - m1)
-                )
+            recover = prm.soft_price is None and self._breaks_leg_rows(x0, jac[0])
             self.stats.recoveries += int(recover)
             if prm.rod_brake_acc_mps2 is not None and not recover:
                 # Seconds of travel a leg needs to stop, as the safety layer plans it: one
@@ -1014,6 +1000,23 @@ class MPCWashout:
         self._plan_age = 0
         self._have_plan = True
         return plan[:6].copy()
+
+    def _breaks_leg_rows(self, x0: F64, jac0: F64) -> bool:
+        """Whether state ``x0`` (legs' pose-rate Jacobian ``jac0``) already breaks the
+        leg-speed bound or the rods' stopping envelope at its first point."""
+        prm, geo = self.params, self.geometry
+        jv0 = np.abs(jac0 @ x0[VEL])
+        if prm.leg_vel_max_mps is not None and float(jv0.max()) > prm.leg_vel_max_mps:
+            return True
+        if prm.rod_brake_acc_mps2 is None:
+            return False
+        c0 = self.dt_s + 0.5 * max(
+            float((np.abs(x0[VEL]) / self.limits.acc_max).max()),
+            float(jv0.max()) / prm.rod_brake_acc_mps2,
+        )
+        g0 = self._ll0 + c0 * (jac0 @ x0[VEL])
+        m1 = min(prm.rod_margin_first_m, self.problem.rods.margin_m)
+        return bool(np.any(g0 < geo.rod_min_m + m1) or np.any(g0 > geo.rod_max_m - m1))
 
     def _rotated_rows(self, cy: float, sy: float) -> F64:
         """Constraint rows on the yaw-frame inputs: ``U = T U'`` mixes each move's x / y columns
