@@ -408,6 +408,9 @@ def test_bundled_populations():
         assert "aircraft.weight_lb" in plan.flight_columns
         ids[name] = {f.flight_id for f in plan.flights}
     assert not ids["train"] & ids["test"]
+    turb = load_spec(resolve_spec("turbulence"))
+    assert {f.scenario.turbulence_severity for f in turb.flights} == {"light", "moderate", "severe"}
+    assert len({f.flight_id for f in turb.flights}) == len(turb.flights) == 20
 
 
 def test_every_parametrised_washout_has_a_base():

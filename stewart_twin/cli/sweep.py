@@ -31,7 +31,9 @@ def resolve_spec(arg: str) -> Path:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``stewart-twin sweep``."""
-    parser.add_argument("spec", help="sweep spec TOML, or a bundled one by name (train, test)")
+    parser.add_argument(
+        "spec", help="sweep spec TOML, or a bundled one by name (train, test, turbulence)"
+    )
     parser.add_argument("--out", required=True, type=Path, help="output folder")
     add_engine_arguments(parser)
     parser.add_argument(

@@ -37,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--spec",
         default=None,
         help="tune on this sweep spec's population (a TOML file, or a bundled one by name: "
-        "train, test) instead of the four FAA scenarios",
+        "train, test, turbulence) instead of the four FAA scenarios",
     )
     add_engine_arguments(parser)
     parser.add_argument(
