@@ -47,6 +47,7 @@ __all__ = [
     "leg_lengths",
     "leg_vectors",
     "pose_rate_jacobian",
+    "lengths_and_jacobian",
     "pose_to_world",
     "single_axis_reach",
 ]
@@ -275,15 +276,24 @@ def pose_rate_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64
     ``l_dot = J_p @ pose_dot`` with ``pose_dot = [x_dot, y_dot, z_dot, phi_dot, theta_dot,
     psi_dot]`` (m/s, rad/s). Vectorised: pose (..., 6) -> (..., 6, 6).
     """
+    return lengths_and_jacobian(pose, geom)[1]
+
+
+def lengths_and_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> tuple[F64, F64]:
+    """Leg lengths (..., 6) (m) and :func:`pose_rate_jacobian` (..., 6, 6) from one IK pass.
+
+    The lengths have the bits of :func:`leg_lengths` of a batch of poses (..., 6).
+    """
     p = np.asarray(pose, dtype=float)
     legs, rq = _legs(p, geom)
-    n = legs / np.sqrt(np.sum(legs * legs, axis=-1, keepdims=True))
+    lengths = np.sqrt(np.sum(legs * legs, axis=-1))
+    n = legs / lengths[..., None]
     # World omega = FLIP @ omega_aircraft_fixed = FLIP @ E(euler) @ euler_dot.
     e = _euler_rate_to_fixed_omega(p[..., 3:]) * _SIGN[:, None]
     out = np.empty(n.shape[:-1] + (6,))
     np.multiply(n, _SIGN, out=out[..., :3])  # n^T FLIP
     np.matmul(_cross(rq, n), e, out=out[..., 3:])
-    return out
+    return lengths, out
 
 
 def forward_kinematics(

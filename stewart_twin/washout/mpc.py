@@ -56,7 +56,7 @@ from stewart_twin.platform.kinematics import (
     GEOMETRY,
     StewartGeometry,
     leg_lengths,
-    pose_rate_jacobian,
+    lengths_and_jacobian,
 )
 from stewart_twin.washout.base import PoseCommand
 from stewart_twin.washout.platform_model import (
@@ -75,7 +75,6 @@ from stewart_twin.washout.qp import (
     CostWeights,
     QPBackend,
     RodRows,
-    _small_gemm,
     _small_gemv,
     box_rows,
     condensed_cost,
@@ -449,6 +448,23 @@ class MPCStats:
         return max(self.max_box_violation, self.max_rod_violation_m)
 
 
+def _yaw_mix(parts: tuple[F64, F64, F64], cy: float, sy: float, out: F64) -> F64:
+    """``parts[0] + cos(psi) parts[1] + sin(psi) parts[2]`` written into ``out``.
+
+    The yaw change of variables of a fixed matrix, from its three pre-multiplied parts
+    (``cy``, ``sy``: cosine and sine of the yaw angle).
+    """
+    np.multiply(parts[1], cy, out=out)
+    out += parts[0]
+    out += sy * parts[2]
+    return out
+
+
+def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
+    """``m @ tr[i]`` for the three parts of ``T(psi) R^-1`` (see :func:`_yaw_mix`)."""
+    return tuple(np.ascontiguousarray(m @ t) for t in tr)  # type: ignore[return-value]
+
+
 def _rot_xy(v: F64, angle: float) -> F64:
     """Copy of ``v`` with its first two components rotated by ``angle`` about z (rad)."""
     c, s = math.cos(angle), math.sin(angle)
@@ -679,6 +695,10 @@ class MPCWashout:
             self._la_pt = np.array(
                 [0 if i == 0 else int(np.flatnonzero(pts <= i - 1)[-1]) for i in starts[:n_la]]
             )
+            # (row, column) of the diagonal 6 x 6 block of each move in _a_full
+            blk = np.arange(n_la)[:, None, None] * 6
+            i6 = np.arange(6)
+            self._la_idx = (m_box + m_brk + m_rod + m_lv + blk + i6[:, None], blk + i6)
         self._a_full[:m_box] = p.box.a
         self._m_brk = m_brk
         self._m_box = m_box
@@ -724,6 +744,12 @@ class MPCWashout:
             self._tr = (r_rest, r_xy, r_k)
             self._tr_buf = np.empty_like(ri)
             self._a_t = np.zeros_like(self._a_full)
+            # the changing rows' constant factors, pre-multiplied the same way
+            self._brk_t = tuple(_yaw_parts(g, self._tr) for g in self._brk[:2])
+            self._brk_buf = tuple(np.empty_like(g) for g in self._brk[:2])
+            if p.rods is not None:
+                self._rod_t = tuple(_yaw_parts(g, self._tr) for g in (p.rods.p, p.rods.v))
+                self._rod_buf = (np.empty_like(p.rods.p), np.empty_like(p.rods.v))
         self._a_rot = np.zeros_like(self._a_full)
         self.reset(CueSample(0.0, ONE_G_MPS2.copy(), np.zeros(3)))
 
@@ -833,87 +859,7 @@ class MPCWashout:
             f += self._fut @ (self._cue - sus)
         if p.jerk_g0 is not None:
             f[:6] -= p.jerk_g0 * u_prev
-        bl_box, bu_box = p.box.bounds(x0)
-        gp, gv, fp, fv, _kb = self._brk
-        # Linearise the stopping envelope about the present rate (it changes by at most
-        # a_max * 2 dt before that point); the rods about the previous plan's trajectory if it
-        # is current, else (after fallbacks: a stale plan predicts nonsense) about the present
-        # pose held.
-        c = np.abs(x0[VEL]) / (2.0 * self.limits.acc_max)
-        stale = self._plan_age > 0 or not self._have_plan
-        mb, m2 = self._m_box, self._m_box + self._m_brk
-        self._a_full[mb:m2] = gp + c[:, None] * gv
-        off = fp @ x0 + c * (fv @ x0)
-        bl_list = [bl_box, self.limits.pos_min - off]
-        bu_list = [bu_box, self.limits.pos_max - off]
-        if p.rods is not None:
-            prm = self.params
-            k_pts = p.rods.points.size
-            if stale:
-                pbar = np.tile(x0[POS], (k_pts, 1))
-                vbar = np.tile(x0[VEL], (k_pts, 1))
-            else:
-                # clipped to Table 4: an absurd accepted plan (a solver returning garbage)
-                # must not linearise the rows about an impossible pose or rate
-                lim = self.limits
-                pbar = np.clip(p.rods.linearisation_poses(x0, self._plan), lim.pos_min, lim.pos_max)
-                vbar = np.clip(
-                    p.rods.linearisation_rates(x0, self._plan), -lim.vel_max, lim.vel_max
-                )
-            m3 = m2 + self._m_rod
-            brake = None
-            jac = pose_rate_jacobian(pbar, self.geometry)
-            # Recovery: a state that already breaks the leg-speed bound or the stopping
-            # envelope (only after fallbacks or an absurd accepted plan) would make those rows
-            # infeasible for many steps; then this step keeps only the position rows
-            # (Table 4 + rods).
-            jv0 = np.abs(jac[0] @ x0[VEL])
-            recover = prm.leg_vel_max_mps is not None and float(jv0.max()) > prm.leg_vel_max_mps
-            if prm.rod_brake_acc_mps2 is not None and not recover:
-                c0 = self.dt_s + 0.5 * max(
-                    float((np.abs(x0[VEL]) / self.limits.acc_max).max()),
-                    float(jv0.max()) / prm.rod_brake_acc_mps2,
-                )
-                g0 = self._ll0 + c0 * (jac[0] @ x0[VEL])
-                m1 = min(prm.rod_margin_first_m, p.rods.margin_m)
-                geo = self.geometry
-                recover = bool(np.any(g0 < geo.rod_min_m + m1) or np.any(g0 > geo.rod_max_m - m1))
-            self.stats.recoveries += int(recover)
-            if prm.rod_brake_acc_mps2 is not None and not recover:
-                # Seconds of travel a leg needs to stop, as the safety layer plans it: one
-                # period plus half the proportional-braking time of the slowest DOF / leg.
-                jv = np.abs(np.einsum("kij,kj->ki", jac, vbar))
-                if prm.leg_vel_max_mps is not None:
-                    jv = np.minimum(jv, prm.leg_vel_max_mps)
-                t_stop = np.maximum(
-                    (np.abs(vbar) / self.limits.acc_max).max(axis=1),
-                    jv.max(axis=1) / prm.rod_brake_acc_mps2,
-                )
-                brake = self.dt_s + 0.5 * t_stop
-                # not on the first (realised) point: its state is mostly decided already, and
-                # after a fallback it may sit in the envelope; there the position rows (with
-                # rod_margin_first_m) keep the QP feasible and the later points brake
-                brake[0] = 0.0
-            a_rod, lo_rod, hi_rod, a_vel, off_vel = p.rods.envelope_rows(
-                x0, pbar, brake, out=self._a_full[m2:m3], jac=jac
-            )
-            bl_list.append(lo_rod + self._rod_lo_adj)
-            bu_list.append(hi_rod + self._rod_hi_adj)
-            if self._m_lv:
-                vmax = prm.leg_vel_max_mps if not recover else 1e9
-                self._a_full[m3 : m3 + self._m_lv] = a_vel[: self._m_lv]
-                bl_list.append(-vmax - off_vel[: self._m_lv])
-                bu_list.append(vmax - off_vel[: self._m_lv])
-            if self._m_la:
-                m4 = m3 + self._m_lv
-                blk = self._a_full[m4:]
-                for j, kp in enumerate(self._la_pt):
-                    blk[6 * j : 6 * j + 6, 6 * j : 6 * j + 6] = jac[kp]
-                amax = np.full(self._m_la, prm.leg_acc_max_mps2 if not recover else 1e9)
-                bl_list.append(-amax)
-                bu_list.append(amax)
-        bl = np.concatenate(bl_list)
-        bu = np.concatenate(bu_list)
+        bl, bu = self._constraint_rows(x0)
         a_changed = True
         lb, ub, n_static = p.lb, p.ub, self._m_box
         a_qp = self._a_full
@@ -929,20 +875,7 @@ class MPCWashout:
             ub[0::6] *= k
             ub[1::6] *= k
             n_static = 0
-        a_t = None
-        if pre_t:
-            a_t = self._a_t
-            b0, b1, b2 = self._box_t
-            mb = self._m_box
-            np.multiply(b1, cy, out=a_t[:mb])
-            a_t[:mb] += b0
-            a_t[:mb] += sy * b2
-            r0, r1, r2 = self._tr
-            tr = self._tr_buf
-            np.multiply(r1, cy, out=tr)
-            tr += r0
-            tr += sy * r2
-            _small_gemm(self._a_full[mb:], tr, a_t[mb:])
+        a_t = self._transformed_rows(cy, sy) if pre_t else None
         res = self.backend.solve(self._h, f, a_qp, bl, bu, lb, ub, a_changed, n_static, a_dyn_t=a_t)
         st.solve_times_s.append(res.solve_time_s)
         st.iterations.append(res.iterations)
@@ -991,6 +924,143 @@ class MPCWashout:
         self._plan_age = 0
         self._have_plan = True
         return plan[:6].copy()
+
+    def _constraint_rows(self, x0: F64) -> tuple[F64, F64]:
+        """Fill the changing rows of ``_a_full`` for state ``x0``; bounds ``bl``, ``bu``."""
+        p = self.problem
+        bl_box, bu_box = p.box.bounds(x0)
+        gp, gv, fp, fv, _kb = self._brk
+        # Linearise the stopping envelope about the present rate (it changes by at most
+        # a_max * 2 dt before that point); the rods about the previous plan's trajectory if it
+        # is current, else (after fallbacks: a stale plan predicts nonsense) about the present
+        # pose held.
+        c = np.abs(x0[VEL]) / (2.0 * self.limits.acc_max)
+        self._brk_c = c
+        mb, m2 = self._m_box, self._m_box + self._m_brk
+        self._a_full[mb:m2] = gp + c[:, None] * gv
+        off = fp @ x0 + c * (fv @ x0)
+        bl_list = [bl_box, self.limits.pos_min - off]
+        bu_list = [bu_box, self.limits.pos_max - off]
+        if p.rods is not None:
+            self._rod_rows(x0, m2, bl_list, bu_list)
+        return np.concatenate(bl_list), np.concatenate(bu_list)
+
+    def _linearisation(self, x0: F64) -> tuple[F64, F64]:
+        """Poses and rates (K, 6) at the rod points that the rod rows are linearised about."""
+        rods = self.problem.rods
+        if self._plan_age > 0 or not self._have_plan:
+            k_pts = rods.points.size
+            return np.tile(x0[POS], (k_pts, 1)), np.tile(x0[VEL], (k_pts, 1))
+        # clipped to Table 4: an absurd accepted plan (a solver returning garbage) must not
+        # linearise the rows about an impossible pose or rate
+        lim = self.limits
+        pbar = np.clip(rods.linearisation_poses(x0, self._plan), lim.pos_min, lim.pos_max)
+        vbar = np.clip(rods.linearisation_rates(x0, self._plan), -lim.vel_max, lim.vel_max)
+        return pbar, vbar
+
+    def _recovering(self, x0: F64, jac0: F64) -> bool:
+        """Whether the present state breaks the leg-speed bound or the rod stopping envelope.
+
+        Such a state (only after fallbacks or an absurd accepted plan) would make those rows
+        infeasible for many steps; then the step keeps only the position rows (Table 4 + rods).
+        """
+        prm = self.params
+        jv0 = np.abs(jac0 @ x0[VEL])
+        if prm.leg_vel_max_mps is not None and float(jv0.max()) > prm.leg_vel_max_mps:
+            return True
+        if prm.rod_brake_acc_mps2 is None:
+            return False
+        c0 = self.dt_s + 0.5 * max(
+            float((np.abs(x0[VEL]) / self.limits.acc_max).max()),
+            float(jv0.max()) / prm.rod_brake_acc_mps2,
+        )
+        g0 = self._ll0 + c0 * (jac0 @ x0[VEL])
+        m1 = min(prm.rod_margin_first_m, self.problem.rods.margin_m)
+        geo = self.geometry
+        return bool(np.any(g0 < geo.rod_min_m + m1) or np.any(g0 > geo.rod_max_m - m1))
+
+    def _brake_seconds(self, jac: F64, vbar: F64) -> F64:
+        """Seconds of travel (K,) a leg needs to stop at each rod point, as the safety layer
+        plans it: one period plus half the proportional-braking time of the slowest DOF / leg.
+        """
+        prm = self.params
+        jv = np.abs(np.einsum("kij,kj->ki", jac, vbar))
+        if prm.leg_vel_max_mps is not None:
+            jv = np.minimum(jv, prm.leg_vel_max_mps)
+        t_stop = np.maximum(
+            (np.abs(vbar) / self.limits.acc_max).max(axis=1),
+            jv.max(axis=1) / prm.rod_brake_acc_mps2,
+        )
+        brake = self.dt_s + 0.5 * t_stop
+        # not on the first (realised) point: its state is mostly decided already, and after a
+        # fallback it may sit in the envelope; there the position rows (with
+        # rod_margin_first_m) keep the QP feasible and the later points brake
+        brake[0] = 0.0
+        return brake
+
+    def _rod_rows(self, x0: F64, m2: int, bl_list: list[F64], bu_list: list[F64]) -> None:
+        """Rod, leg-speed and leg-acceleration rows of ``_a_full`` from row ``m2`` on; their
+        bounds appended to ``bl_list`` / ``bu_list``."""
+        p, prm = self.problem, self.params
+        pbar, vbar = self._linearisation(x0)
+        m3 = m2 + self._m_rod
+        lbar, jac = lengths_and_jacobian(pbar, self.geometry)
+        recover = self._recovering(x0, jac[0])
+        self.stats.recoveries += int(recover)
+        brake = None
+        if prm.rod_brake_acc_mps2 is not None and not recover:
+            brake = self._brake_seconds(jac, vbar)
+        self._rod_lin = (jac, brake)
+        a_rod, lo_rod, hi_rod, a_vel, off_vel = p.rods.envelope_rows(
+            x0, pbar, brake, out=self._a_full[m2:m3], jac=jac, lbar=lbar
+        )
+        bl_list.append(lo_rod + self._rod_lo_adj)
+        bu_list.append(hi_rod + self._rod_hi_adj)
+        if self._m_lv:
+            vmax = prm.leg_vel_max_mps if not recover else 1e9
+            self._a_full[m3 : m3 + self._m_lv] = a_vel[: self._m_lv]
+            bl_list.append(-vmax - off_vel[: self._m_lv])
+            bu_list.append(vmax - off_vel[: self._m_lv])
+        if self._m_la:
+            self._a_full[self._la_idx] = jac[self._la_pt]
+            amax = np.full(self._m_la, prm.leg_acc_max_mps2 if not recover else 1e9)
+            bl_list.append(-amax)
+            bu_list.append(amax)
+
+    def _transformed_rows(self, cy: float, sy: float) -> F64:
+        """All rows on the DAQP variables, ``_a_full T(psi) R^-1``, from pre-multiplied parts.
+
+        Every changing row is a small Jacobian (or the stopping-envelope factor) times a
+        constant map of the moves, so ``T R^-1`` is folded into those maps (three fixed parts
+        each, combined with ``cos psi`` and ``sin psi``) instead of a (rows, n_u) x (n_u, n_u)
+        product per step.
+        """
+        a_t = self._a_t
+        mb, m2 = self._m_box, self._m_box + self._m_brk
+        _yaw_mix(self._box_t, cy, sy, a_t[:mb])
+        gp_t = _yaw_mix(self._brk_t[0], cy, sy, self._brk_buf[0])
+        gv_t = _yaw_mix(self._brk_t[1], cy, sy, self._brk_buf[1])
+        np.multiply(self._brk_c[:, None], gv_t, out=a_t[mb:m2])
+        a_t[mb:m2] += gp_t
+        if self.problem.rods is None:
+            return a_t
+        jac, brake = self._rod_lin
+        m3 = m2 + self._m_rod
+        p_t = _yaw_mix(self._rod_t[0], cy, sy, self._rod_buf[0])
+        v_t = _yaw_mix(self._rod_t[1], cy, sy, self._rod_buf[1])
+        _a, a_vel = RodRows.envelope_matrix(jac, brake, p_t, v_t, out=a_t[m3 - self._m_rod : m3])
+        if self._m_lv:
+            a_t[m3 : m3 + self._m_lv] = a_vel[: self._m_lv]
+        if self._m_la:
+            tr = _yaw_mix(self._tr, cy, sy, self._tr_buf)
+            n_la, n_u = self._la_pt.size, tr.shape[1]
+            m4 = m3 + self._m_lv
+            np.matmul(
+                jac[self._la_pt],
+                tr[: 6 * n_la].reshape(n_la, 6, n_u),
+                out=a_t[m4:].reshape(n_la, 6, n_u),
+            )
+        return a_t
 
     def _rotated_rows(self, cy: float, sy: float) -> F64:
         """Constraint rows on the yaw-frame inputs: ``U = T U'`` mixes each move's x / y columns

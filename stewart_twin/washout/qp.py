@@ -35,6 +35,7 @@ from stewart_twin.platform.kinematics import (
     GEOMETRY,
     StewartGeometry,
     leg_lengths,
+    lengths_and_jacobian,
     pose_rate_jacobian,
 )
 from stewart_twin.washout.platform_model import POS, VEL, CondensedPrediction
@@ -246,6 +247,7 @@ class RodRows:
         brake_s: F64 | None,
         out: F64 | None = None,
         jac: F64 | None = None,
+        lbar: F64 | None = None,
     ) -> tuple[F64, F64, F64, F64, F64]:
         """Rod rows with a stopping envelope, and the leg-rate rows, linearised about ``pbar``.
 
@@ -254,31 +256,52 @@ class RodRows:
         room a leg needs to stop before its end stop, as the safety layer plans it) to
         ``[lo, hi]``; one row serves both ends (moving away from an end stop only loosens it).
 
-        ``jac`` may pass ``pose_rate_jacobian(pbar)`` if the caller has it already.
+        ``jac`` and ``lbar`` may pass ``lengths_and_jacobian(pbar)`` if the caller has it.
 
         Returns
         -------
         a_rod (6K, n_u), lo_rod (6K,), hi_rod (6K,), a_vel (6K, n_u), off_vel (6K,)
             Rod rows and bounds, and the leg-rate rows ``ldot = a_vel U + off_vel``.
         """
-        if jac is None:
-            jac = pose_rate_jacobian(pbar, self.geometry)  # (K, 6, 6)
-        lbar = leg_lengths(pbar, self.geometry)  # (K, 6)
+        if jac is None or lbar is None:
+            lbar, jac = lengths_and_jacobian(pbar, self.geometry)  # (K, 6), (K, 6, 6)
         self.last_jac = jac
-        k, _, n_u = self.p.shape
-        a_vel = np.matmul(jac, self.v).reshape(-1, n_u)
+        a, a_vel = self.envelope_matrix(jac, brake_s, self.p, self.v, out)
         off_vel = np.einsum("kij,kj->ki", jac, self.vx @ x0).ravel()
-        a = np.matmul(jac, self.p).reshape(-1, n_u)
         free = self.px @ x0  # (K, 6)
         off = (lbar + np.einsum("kij,kj->ki", jac, free - pbar)).ravel()
         if brake_s is not None:
+            off = off + np.repeat(np.asarray(brake_s, dtype=float), 6) * off_vel
+        return a, self.lo - off, self.hi - off, a_vel, off_vel
+
+    @staticmethod
+    def envelope_matrix(
+        jac: F64, brake_s: F64 | None, p_cols: F64, v_cols: F64, out: F64 | None = None
+    ) -> tuple[F64, F64]:
+        """Row matrices ``J_k (P_k + c_k V_k)`` and ``J_k V_k``, stacked (6K, n).
+
+        Parameters
+        ----------
+        jac : ndarray (K, 6, 6)
+            Jacobians ``d l / d pose`` at the rod points (m / m, m / rad).
+        brake_s : ndarray (K,) or None
+            Seconds of travel ``c_k`` (s); ``None``: no envelope term.
+        p_cols, v_cols : ndarray (K, 6, n)
+            Pose and rate of each point as linear maps of the decision variables (for example
+            :attr:`p` and :attr:`v`, or those maps right-multiplied by a change of variables).
+        out : ndarray (6K, n), optional
+            Where to write the rod rows.
+        """
+        k, _, n = p_cols.shape
+        a_vel = np.matmul(jac, v_cols).reshape(-1, n)
+        a = np.matmul(jac, p_cols).reshape(-1, n)
+        if brake_s is not None:
             c = np.repeat(np.asarray(brake_s, dtype=float), 6)
             a = a + c[:, None] * a_vel
-            off = off + c * off_vel
         if out is not None:
             out[:] = a
             a = out
-        return a, self.lo - off, self.hi - off, a_vel, off_vel
+        return a, a_vel
 
 
 def constraint_points(n_points: int, stride: int, n_first: int = 1) -> NDArray[np.int64]:
