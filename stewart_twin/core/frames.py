@@ -101,6 +101,16 @@ def euler_matrix_entries(cf: Any, sf: Any, ct: Any, st: Any, cp: Any, sp: Any) -
 def matrix_to_euler(r: ArrayLike) -> NDArray[np.float64]:
     """Inverse of :func:`euler_to_matrix`: Z-Y-X Euler angles ``(phi, theta, psi)`` (rad)."""
     m = np.asarray(r, dtype=float)
+    if m.shape == (3, 3):
+        # one matrix (the twin's per-tick read): the same ufuncs on scalars, same bits
+        (r00, _, _), (r10, _, _), (r20, r21, r22) = m.tolist()
+        return np.array(
+            [
+                float(np.arctan2(r21, r22)),
+                -float(np.arcsin(min(max(r20, -1.0), 1.0))),
+                float(np.arctan2(r10, r00)),
+            ]
+        )
     theta = -np.arcsin(np.clip(m[..., 2, 0], -1.0, 1.0))
     phi = np.arctan2(m[..., 2, 1], m[..., 2, 2])
     psi = np.arctan2(m[..., 1, 0], m[..., 0, 0])
