@@ -744,6 +744,7 @@ class MPCWashout:
             self._tr = (r_rest, r_xy, r_k)
             self._tr_buf = np.empty_like(ri)
             self._a_t = np.zeros_like(self._a_full)
+            self._yaw_cs: tuple[float, float] | None = None  # (cos, sin) of _a_t's box rows
             # the changing rows' constant factors, pre-multiplied the same way
             self._brk_t = tuple(_yaw_parts(g, self._tr) for g in self._brk[:2])
             self._brk_buf = tuple(np.empty_like(g) for g in self._brk[:2])
@@ -913,10 +914,8 @@ class MPCWashout:
         if not soft_step:  # a relaxed plan breaks its rows by design (counted as slack)
             v = _small_gemv(self._a_full, plan)
             viol = max(
-                float(np.max(bl - v, initial=0.0)),
-                float(np.max(v - bu, initial=0.0)),
-                float(np.max(lb - x_qp, initial=0.0)),
-                float(np.max(x_qp - ub, initial=0.0)),
+                float(np.max(np.maximum(bl - v, v - bu), initial=0.0)),
+                float(np.max(np.maximum(lb - x_qp, x_qp - ub), initial=0.0)),
             )
             st.max_qp_violation = max(st.max_qp_violation, viol)
         self._plan = plan
@@ -1037,7 +1036,10 @@ class MPCWashout:
         """
         a_t = self._a_t
         mb, m2 = self._m_box, self._m_box + self._m_brk
-        _yaw_mix(self._box_t, cy, sy, a_t[:mb])
+        same_yaw = self._yaw_cs == (cy, sy)  # the box rows and T R^-1 are current
+        self._yaw_cs = (cy, sy)
+        if not same_yaw:
+            _yaw_mix(self._box_t, cy, sy, a_t[:mb])
         gp_t = _yaw_mix(self._brk_t[0], cy, sy, self._brk_buf[0])
         gv_t = _yaw_mix(self._brk_t[1], cy, sy, self._brk_buf[1])
         np.multiply(self._brk_c[:, None], gv_t, out=a_t[mb:m2])
@@ -1052,7 +1054,7 @@ class MPCWashout:
         if self._m_lv:
             a_t[m3 : m3 + self._m_lv] = a_vel[: self._m_lv]
         if self._m_la:
-            tr = _yaw_mix(self._tr, cy, sy, self._tr_buf)
+            tr = self._tr_buf if same_yaw else _yaw_mix(self._tr, cy, sy, self._tr_buf)
             n_la, n_u = self._la_pt.size, tr.shape[1]
             m4 = m3 + self._m_lv
             np.matmul(
@@ -1128,17 +1130,13 @@ class MPCWashout:
         st = self.stats
         lim = self.limits
         pose, vel = self._x[POS], self._x[VEL]
-        box = max(
-            float(np.max(lim.pos_min - pose, initial=0.0)),
-            float(np.max(pose - lim.pos_max, initial=0.0)),
-            float(np.max(np.abs(vel) - lim.vel_max, initial=0.0)),
-            float(np.max(np.abs(u) - lim.acc_max, initial=0.0)),
-        )
+        over = (lim.pos_min - pose, pose - lim.pos_max, np.abs(vel) - lim.vel_max)
+        box = float(np.max(np.concatenate((*over, np.abs(u) - lim.acc_max)), initial=0.0))
         st.max_box_violation = max(st.max_box_violation, box)
         ll = leg_lengths(pose, self.geometry)
         self._ll0 = ll
         g = self.geometry
-        rod = max(float(np.max(g.rod_min_m - ll)), float(np.max(ll - g.rod_max_m)), 0.0)
+        rod = max(g.rod_min_m - float(ll.min()), float(ll.max()) - g.rod_max_m, 0.0)
         st.max_rod_violation_m = max(st.max_rod_violation_m, rod)
 
     # -- introspection -------------------------------------------------------------------------
