@@ -69,14 +69,18 @@ def euler_to_matrix(euler_rad: ArrayLike) -> NDArray[np.float64]:
         ``R = Rz(psi) Ry(theta) Rx(phi)``; ``v_fixed = R @ v_body``.
     """
     e = np.asarray(euler_rad, dtype=float)
-    phi, theta, psi = e[..., 0], e[..., 1], e[..., 2]
-    m = euler_matrix_entries(
-        np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
-    )
-    r = np.empty(e.shape[:-1] + (3, 3))
-    for k, v in enumerate(m):
-        r[..., k // 3, k % 3] = v
-    return r
+    return matrix_from_trig(euler_trig(e), e.shape[:-1])
+
+
+def euler_trig(euler_rad: NDArray[np.float64]) -> tuple[Any, ...]:
+    """``cos phi, sin phi, cos theta, sin theta, cos psi, sin psi`` of angles (..., 3) (rad)."""
+    phi, theta, psi = euler_rad[..., 0], euler_rad[..., 1], euler_rad[..., 2]
+    return np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+
+
+def matrix_from_trig(trig: tuple[Any, ...], batch_shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """T_L (``batch_shape`` + (3, 3)) from :func:`euler_trig` output."""
+    return np.stack(euler_matrix_entries(*trig), axis=-1).reshape(batch_shape + (3, 3))
 
 
 def euler_matrix_entries(cf: Any, sf: Any, ct: Any, st: Any, cp: Any, sp: Any) -> tuple[Any, ...]:

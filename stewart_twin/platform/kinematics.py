@@ -32,7 +32,12 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
 
 from stewart_twin.core.errors import ConvergenceError
-from stewart_twin.core.frames import FLIP, euler_matrix_entries, euler_to_matrix
+from stewart_twin.core.frames import (
+    FLIP,
+    euler_matrix_entries,
+    euler_trig,
+    matrix_from_trig,
+)
 from stewart_twin.core.limits import DOF_NAMES, TABLE4, WorkspaceLimits
 
 F64 = NDArray[np.float64]
@@ -169,12 +174,18 @@ def pose_to_world(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> tuple[F6
     r_world : ndarray (..., 3, 3)
         Rotation platform -> world, ``R_w = FLIP T_L FLIP``.
     """
-    p = np.asarray(pose, dtype=float)
+    t, r, _trig = _world(np.asarray(pose, dtype=float), geom)
+    return t, r
+
+
+def _world(p: F64, geom: StewartGeometry) -> tuple[F64, F64, tuple[F64, ...]]:
+    """:func:`pose_to_world` of poses ``p`` (..., 6), and the :func:`euler_trig` of them."""
     t = p[..., :3] * _SIGN
     t[..., 2] += geom.neutral_height_m
-    r = euler_to_matrix(p[..., 3:])
+    trig = euler_trig(p[..., 3:])
+    r = matrix_from_trig(trig, p.shape[:-1])
     r *= _SIGN_OUTER
-    return t, r
+    return t, r, trig
 
 
 def _cross(a: F64, b: F64) -> F64:
@@ -190,11 +201,17 @@ def _cross(a: F64, b: F64) -> F64:
 
 def _legs(pose: ArrayLike, geom: StewartGeometry) -> tuple[F64, F64]:
     """World leg vectors (..., 6, 3) and rotated platform joints R q_i (..., 6, 3)."""
-    t, r = pose_to_world(pose, geom)
+    legs, rq, _trig = _legs_trig(np.asarray(pose, dtype=float), geom)
+    return legs, rq
+
+
+def _legs_trig(p: F64, geom: StewartGeometry) -> tuple[F64, F64, tuple[F64, ...]]:
+    """:func:`_legs` of poses ``p`` (..., 6), and the :func:`euler_trig` of them."""
+    t, r, trig = _world(p, geom)
     rq = np.matmul(geom.platform_joints_m, np.swapaxes(r, -1, -2))
     legs = rq + t[..., None, :]
     legs -= geom.base_joints_m
-    return legs, rq
+    return legs, rq, trig
 
 
 def leg_vectors(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
@@ -252,22 +269,17 @@ def inverse_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
     return np.concatenate([n, _cross(rq, n)], axis=-1)
 
 
-def _euler_rate_to_fixed_omega(euler_rad: F64) -> F64:
+def _euler_rate_to_fixed_omega(trig: tuple[F64, ...], batch_shape: tuple[int, ...]) -> F64:
     """Matrix (..., 3, 3) mapping Z-Y-X Euler rates to angular velocity in fixed axes.
 
     ``omega = phi_dot R[:, 0] + theta_dot Rz(psi) e_y + psi_dot e_z``; equal to
-    ``T_L @ frames.body_rate_matrix`` (never singular), written vectorised here.
+    ``T_L @ frames.body_rate_matrix`` (never singular), written vectorised here from the
+    :func:`~stewart_twin.core.frames.euler_trig` of the angles.
     """
-    theta, psi = euler_rad[..., 1], euler_rad[..., 2]
-    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
-    m = np.zeros(euler_rad.shape[:-1] + (3, 3))
-    m[..., 0, 0] = ct * cp
-    m[..., 1, 0] = ct * sp
-    m[..., 2, 0] = -st
-    m[..., 0, 1] = -sp
-    m[..., 1, 1] = cp
-    m[..., 2, 2] = 1.0
-    return m
+    _cf, _sf, ct, st, cp, sp = trig
+    z = np.zeros_like(ct)
+    m = (ct * cp, -sp, z, ct * sp, cp, z, -st, z, z + 1.0)
+    return np.stack(m, axis=-1).reshape(batch_shape + (3, 3))
 
 
 def pose_rate_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
@@ -285,11 +297,12 @@ def lengths_and_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> t
     The lengths have the bits of :func:`leg_lengths` of a batch of poses (..., 6).
     """
     p = np.asarray(pose, dtype=float)
-    legs, rq = _legs(p, geom)
+    legs, rq, trig = _legs_trig(p, geom)
     lengths = np.sqrt(np.sum(legs * legs, axis=-1))
     n = legs / lengths[..., None]
     # World omega = FLIP @ omega_aircraft_fixed = FLIP @ E(euler) @ euler_dot.
-    e = _euler_rate_to_fixed_omega(p[..., 3:]) * _SIGN[:, None]
+    e = _euler_rate_to_fixed_omega(trig, p.shape[:-1])
+    e *= _SIGN[:, None]
     out = np.empty(n.shape[:-1] + (6,))
     np.multiply(n, _SIGN, out=out[..., :3])  # n^T FLIP
     np.matmul(_cross(rq, n), e, out=out[..., 3:])
