@@ -212,7 +212,15 @@ class ClassicalParams:
 
     # -- per-axis views ---------------------------------------------------------------------
     def _vec(self, fmt: str, axes: tuple[str, ...]) -> F64:
-        return np.array([getattr(self, fmt.format(a)) for a in axes])
+        """The fields ``fmt.format(axis)`` as a read-only array, built once per instance (the
+        step path reads them every period; the fields are frozen)."""
+        cache = self.__dict__.setdefault("_vec_cache", {})
+        v = cache.get(fmt)
+        if v is None:
+            v = np.array([getattr(self, fmt.format(a)) for a in axes])
+            v.setflags(write=False)
+            cache[fmt] = v
+        return v
 
     @property
     def f_scale(self) -> F64:
