@@ -22,7 +22,8 @@ f. ``stewart-twin --help`` wall time (subprocess), beside ``python -c pass``.
 
 Real-time factors are simulated seconds per wall second; the closed loop counts the cue
 record's duration (the park tail is in the wall time, as in ``metrics.json``). The machine is
-shared: every figure is printed with its ratio to the floor measured in the same process.
+shared: every figure is printed with its ratio to the floor measured in the same process, and
+the loop figures are repeated on thread CPU time (what a busy core does not steal).
 """
 
 from __future__ import annotations
@@ -61,10 +62,10 @@ def sec_mujoco(seconds: float) -> dict:
     mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
     n = int(round(seconds / m.opt.timestep))
     step = mujoco.mj_step
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for _ in range(n):
         step(m, d)
-    loop = time.perf_counter() - t0
+    loop, loop_cpu = time.perf_counter() - t0, time.thread_time() - c0
     mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
     ticks = []
     t0 = time.perf_counter()
@@ -75,6 +76,7 @@ def sec_mujoco(seconds: float) -> dict:
     nstep = time.perf_counter() - t0
     return {
         "mj_rtf_loop": seconds / loop,
+        "mj_rtf_loop_cpu": seconds / loop_cpu,
         "mj_rtf_nstep": seconds / nstep,
         "mj_us_per_step": loop / n * 1e6,
         "mj_tick_us_p50_p99": [v * 1e6 for v in _pct(ticks)],
@@ -101,16 +103,17 @@ def sec_twin(seconds: float) -> dict:
         vel = amp * w * np.cos(w * tk)
         cmds.append((leg_lengths(pose), pose_rate_jacobian(pose) @ vel))
     ticks = []
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for legs, vel in cmds:
         t1 = time.perf_counter()
         tw.set_leg_commands(legs, vel)
         tw.step(n_sub)
         ticks.append(time.perf_counter() - t1)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
     r = tw.read()
     return {
         "twin_rtf": seconds / wall,
+        "twin_rtf_cpu": seconds / cpu,
         "twin_tick_us_p50_p99": [v * 1e6 for v in _pct(ticks)],
         "twin_final_pose": [float(v) for v in r.pose],
     }
@@ -167,11 +170,11 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
     from stewart_twin.viz import outputs
 
     cues = scenario_cues(resolve_scenario(scenario), dt_s=DT)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     res = run_closed_loop(cues, washout)
     t1 = time.perf_counter()
     outputs.write_run_outputs(res, out / "min", rrd=False, png=False)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.thread_time()
     import matplotlib.pyplot  # noqa: F401 - the one-off import, timed apart
     import rerun  # noqa: F401
 
@@ -190,6 +193,7 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
         "viz_import_s": t3 - t2,
         "outputs_all_s": t4 - t3,
         "rtf_min": dur / (t2 - t0),
+        "rtf_min_cpu": dur / (c2 - c0),
         "rtf_all": dur / (t1 - t0 + t4 - t3),
         "outputs_min_frac": (t2 - t1) / (t2 - t0),
         "outputs_all_frac": (t4 - t3) / (t1 - t0 + t4 - t3),
@@ -261,11 +265,16 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
     mj = micro["mj_rtf_loop"]
     rows = [
         ("bare mj_step loop (1 call / ms), x real time", f"{mj:.1f}"),
+        ("bare mj_step loop, x real time on thread CPU time", f"{micro['mj_rtf_loop_cpu']:.1f}"),
         ("bare mj_step(nstep=10) per tick, x real time", f"{micro['mj_rtf_nstep']:.1f}"),
         ("bare mj_step, us / step", f"{micro['mj_us_per_step']:.1f}"),
         (
             "twin alone, x real time (ratio to bare loop)",
             f"{micro['twin_rtf']:.1f} ({micro['twin_rtf'] / mj:.2f})",
+        ),
+        (
+            "twin alone on thread CPU time (ratio to bare on CPU time)",
+            f"{micro['twin_rtf_cpu']:.1f} ({micro['twin_rtf_cpu'] / micro['mj_rtf_loop_cpu']:.2f})",
         ),
         ("twin tick p50 / p99, us", _fmt_pair(micro["twin_tick_us_p50_p99"])),
         ("bare DAQP solve p50 / p99, ms", _fmt_pair(micro["daqp_solve_ms_p50_p99"])),
@@ -287,6 +296,12 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
             (
                 f"{wo:9s} {sc:15s} x real time csv+json (ratio to bare) | +png+rrd",
                 f"{r['rtf_min']:.1f} ({r['rtf_min'] / mj:.2f}) | {r['rtf_all']:.1f}",
+            )
+        )
+        rows.append(
+            (
+                f"{wo:9s} {sc:15s} x real time csv+json on thread CPU time (ratio to bare)",
+                f"{r['rtf_min_cpu']:.1f} ({r['rtf_min_cpu'] / micro['mj_rtf_loop_cpu']:.2f})",
             )
         )
         rows.append(
