@@ -388,7 +388,7 @@ def _ideal_score(pose: F64, ref: F64, dt_s: float, head_offset_aircraft_m: F64) 
         return None
     f, omega = head_motion(pose, None, None, dt_s, head_offset_aircraft_m)
     per = perceive(f, omega, dt_s).all6
-    return scoring.score_perception(ref, per, dt_s)[1]
+    return scoring.perception_score(ref, per)
 
 
 def _validate_cues(cues: AircraftCues) -> None:

@@ -324,6 +324,28 @@ def score_perception(
     return channels, overall_score(channels, thresholds)
 
 
+def perception_score(
+    ref: ArrayLike,
+    per: ArrayLike,
+    thresholds: PerceptionThresholds = TABLE1,
+    model: VestibularModel | None = None,
+) -> float:
+    """The overall ``score`` of :func:`score_perception` alone (same value), without the
+    per-channel lag search and false-cue figures it does not depend on.
+
+    ``ref``, ``per``: perceived aircraft and simulator motion (N, 6), channel order
+    :data:`CHANNELS` (m/s^2, rad/s).
+    """
+    r = np.asarray(ref, dtype=float)
+    p = np.asarray(per, dtype=float)
+    if r.ndim != 2 or r.shape[1] != 6 or p.shape != r.shape:
+        raise ValueError(f"ref and per must both be (N, 6), got {r.shape}, {p.shape}")
+    rest = perceived_rest(model)
+    err = [rms(p[:, i] - r[:, i]) for i in range(6)]
+    ref_rms = [rms(r[:, i] - float(rest[i])) for i in range(6)]
+    return score_from_rms(err, ref_rms, thresholds)[0]
+
+
 def null_score(
     ref: ArrayLike,
     thresholds: PerceptionThresholds = TABLE1,
