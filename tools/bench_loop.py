@@ -5,6 +5,7 @@ Usage::
     python tools/bench_loop.py                      # this tree, every section, the FAA scenarios
     python tools/bench_loop.py --baseline REV       # also git revision REV, side by side
     python tools/bench_loop.py --scenarios bank_nose_high --washouts mpc
+    python tools/bench_loop.py --baseline REV --repeat 3 --parts   # medians, cost per part
 
 Sections (each in its own process, so a baseline and this tree alternate under the same load):
 
@@ -17,7 +18,8 @@ c. bare DAQP ``Model.solve`` inside the MPC (the warm-started active-set iterati
 d. the whole MPC step (reference, QP build, solve, bookkeeping), open loop on a 60 s FAA cue.
 e. closed loop per washout and FAA scenario, the whole run: ``run_closed_loop`` then
    ``timeseries.csv`` + ``metrics.json``; then again with ``cues.png`` + ``run.rrd``
-   (the one-off import of matplotlib / rerun is reported apart).
+   (the one-off import of matplotlib / rerun is reported apart); with ``--parts`` one more
+   run with timers around the washout, leg stage, twin and log (us per cue period).
 f. ``stewart-twin --help`` wall time (subprocess), beside ``python -c pass``.
 
 Real-time factors are simulated seconds per wall second; the closed loop counts the cue
@@ -204,6 +206,57 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
     }
 
 
+_PARTS = (
+    ("washout", None, "step"),
+    ("leg stage", "stewart_twin.loop:LegStage", "step"),
+    ("twin set", "stewart_twin.platform.twin:StewartTwin", "set_leg_commands"),
+    ("twin step", "stewart_twin.platform.twin:StewartTwin", "step"),
+    ("tick log", "stewart_twin.loop:TickLog", "append"),
+)
+
+
+def sec_parts(scenario: str, washout: str) -> dict:
+    """Wall time per cue period (us) of each part of one more closed-loop run, by timers
+    around the parts' methods; ``rest`` is the run's remainder (setup, park tail glue, metrics).
+    """
+    import importlib
+
+    from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
+    from stewart_twin.loop import run_closed_loop
+    from stewart_twin.registry import make_washout
+
+    cues = scenario_cues(resolve_scenario(scenario), dt_s=DT)
+    wo = make_washout(washout, cues, DT)
+    spent: dict[str, list[float]] = {}
+
+    def timed(owner: type, name: str, label: str) -> None:
+        fn = getattr(owner, name)
+
+        def wrapper(*a, **k):  # noqa: ANN002, ANN003, ANN202
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent.setdefault(label, []).append(time.perf_counter() - t0)
+
+        setattr(owner, name, wrapper)
+
+    for label, where, name in _PARTS:
+        if where is None:
+            owner = type(wo)
+        else:
+            mod, cls = where.split(":")
+            owner = getattr(importlib.import_module(mod), cls)
+        timed(owner, name, label)
+    t0 = time.perf_counter()
+    run_closed_loop(cues, wo)
+    wall = time.perf_counter() - t0
+    n = len(cues)
+    per = {k: sum(v) / n * 1e6 for k, v in spent.items()}
+    per["rest"] = wall / n * 1e6 - sum(per.values())
+    return {"parts_us_per_period": per}
+
+
 def sec_help(repeat: int) -> dict:
     env = dict(os.environ)
 
@@ -231,7 +284,10 @@ def worker(args: argparse.Namespace) -> dict:
         out.update(sec_help(args.help_repeat))
         return out
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
-        return sec_loop(args.scenario, args.washout, Path(tmp))
+        out = sec_loop(args.scenario, args.washout, Path(tmp))
+    if args.parts:
+        out.update(sec_parts(args.scenario, args.washout))
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -255,6 +311,21 @@ def _checkout(rev: str) -> Path:
     ).stdout
     subprocess.run(["tar", "-x", "-C", str(dst)], input=archive, check=True)
     return dst
+
+
+def _median(runs: list) -> object:
+    """Median over repeated worker results, key by key (numbers, lists of numbers, dicts);
+    anything else (scores, counts) from the first run."""
+    import statistics
+
+    first = runs[0]
+    if isinstance(first, dict):
+        return {k: _median([r[k] for r in runs]) for k in first}
+    if isinstance(first, list) and all(isinstance(v, (int, float)) for v in first):
+        return [statistics.median(col) for col in zip(*runs, strict=True)]
+    if isinstance(first, float):
+        return statistics.median(runs)
+    return first
 
 
 def _fmt_pair(v: list[float], unit: str = "") -> str:
@@ -311,6 +382,14 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
                 f"{r['viz_import_s']:.2f}",
             )
         )
+        if "parts_us_per_period" in r:
+            parts = r["parts_us_per_period"]
+            rows.append(
+                (
+                    f"{wo:9s} {sc:15s} us / period: " + " | ".join(parts),
+                    " | ".join(f"{v:.0f}" for v in parts.values()),
+                )
+            )
         extra = f"score {r['score']:.12f}"
         if r.get("fallbacks") is not None:
             extra += f", fallbacks {r['fallbacks']}, step p99 {r['step_p99_ms']:.3f} ms"
@@ -327,6 +406,10 @@ def main() -> int:
     ap.add_argument("--mpc-s", type=float, default=60.0, help="cue seconds of section d")
     ap.add_argument("--help-repeat", type=int, default=5)
     ap.add_argument("--no-loop", action="store_true", help="skip section e")
+    ap.add_argument(
+        "--parts", action="store_true", help="section e: one more run per case, cost per part"
+    )
+    ap.add_argument("--repeat", type=int, default=1, help="runs per figure (medians shown)")
     ap.add_argument("--json", type=Path, help="write all figures here")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     ap.add_argument("--scenario", help=argparse.SUPPRESS)
@@ -342,14 +425,20 @@ def main() -> int:
         trees = {f"base {args.baseline}": _checkout(args.baseline), "this": HERE}
     common = ["--bare-s", str(args.bare_s), "--mpc-s", str(args.mpc_s)]
     common += ["--help-repeat", str(args.help_repeat)]
-    micro = {k: _run_worker(t, ["--worker", "micro", *common]) for k, t in trees.items()}
+    reps = range(max(args.repeat, 1))
+    # trees alternate inside each repetition, so both see the same load drift
+    micro_runs = [{k: _run_worker(t, ["--worker", "micro", *common]) for k, t in trees.items()}
+                  for _ in reps]  # fmt: skip
+    micro = {k: _median([r[k] for r in micro_runs]) for k in trees}
     loops: dict[str, dict] = {k: {} for k in trees}
     if not args.no_loop:
         for sc in args.scenarios.split(","):
             for wo in args.washouts.split(","):
-                for k, t in trees.items():
-                    argv = ["--worker", "loop", "--scenario", sc, "--washout", wo]
-                    loops[k][(sc, wo)] = _run_worker(t, argv)
+                argv = ["--worker", "loop", "--scenario", sc, "--washout", wo]
+                argv += ["--parts"] if args.parts else []
+                runs = [{k: _run_worker(t, argv) for k, t in trees.items()} for _ in reps]
+                for k in trees:
+                    loops[k][(sc, wo)] = _median([r[k] for r in runs])
     tables = {k: _report(k, micro[k], loops[k]) for k in trees}
     names = list(trees)
     width = max(len(r[0]) for r in tables[names[-1]])
@@ -357,7 +446,7 @@ def main() -> int:
         load = os.getloadavg()[0]
     except OSError:
         load = float("nan")
-    print(f"\nload average {load:.1f} on {os.cpu_count()} CPUs")
+    print(f"\nload average {load:.1f} on {os.cpu_count()} CPUs; medians of {len(reps)} run(s)")
     print(f"{'':{width}s}  " + "  ||  ".join(names))
     for i, (label, _) in enumerate(tables[names[-1]]):
         print(f"{label:{width}s}  " + "  ||  ".join(tables[k][i][1] for k in names))
