@@ -5,6 +5,7 @@ Usage::
     python tools/bench_loop.py                      # this tree, every section, the FAA scenarios
     python tools/bench_loop.py --baseline REV       # also git revision REV, side by side
     python tools/bench_loop.py --scenarios bank_nose_high --washouts mpc
+    python tools/bench_loop.py --baseline REV --repeat 3 --parts   # medians, cost per part
 
 Sections (each in its own process, so a baseline and this tree alternate under the same load):
 
@@ -17,12 +18,14 @@ c. bare DAQP ``Model.solve`` inside the MPC (the warm-started active-set iterati
 d. the whole MPC step (reference, QP build, solve, bookkeeping), open loop on a 60 s FAA cue.
 e. closed loop per washout and FAA scenario, the whole run: ``run_closed_loop`` then
    ``timeseries.csv`` + ``metrics.json``; then again with ``cues.png`` + ``run.rrd``
-   (the one-off import of matplotlib / rerun is reported apart).
+   (the one-off import of matplotlib / rerun is reported apart); with ``--parts`` one more
+   run with timers around the washout, leg stage, twin and log (us per cue period).
 f. ``stewart-twin --help`` wall time (subprocess), beside ``python -c pass``.
 
 Real-time factors are simulated seconds per wall second; the closed loop counts the cue
 record's duration (the park tail is in the wall time, as in ``metrics.json``). The machine is
-shared: every figure is printed with its ratio to the floor measured in the same process.
+shared: every figure is printed with its ratio to the floor measured in the same process, and
+the loop figures are repeated on thread CPU time (what a busy core does not steal).
 """
 
 from __future__ import annotations
@@ -61,10 +64,10 @@ def sec_mujoco(seconds: float) -> dict:
     mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
     n = int(round(seconds / m.opt.timestep))
     step = mujoco.mj_step
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for _ in range(n):
         step(m, d)
-    loop = time.perf_counter() - t0
+    loop, loop_cpu = time.perf_counter() - t0, time.thread_time() - c0
     mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
     ticks = []
     t0 = time.perf_counter()
@@ -75,6 +78,7 @@ def sec_mujoco(seconds: float) -> dict:
     nstep = time.perf_counter() - t0
     return {
         "mj_rtf_loop": seconds / loop,
+        "mj_rtf_loop_cpu": seconds / loop_cpu,
         "mj_rtf_nstep": seconds / nstep,
         "mj_us_per_step": loop / n * 1e6,
         "mj_tick_us_p50_p99": [v * 1e6 for v in _pct(ticks)],
@@ -101,16 +105,17 @@ def sec_twin(seconds: float) -> dict:
         vel = amp * w * np.cos(w * tk)
         cmds.append((leg_lengths(pose), pose_rate_jacobian(pose) @ vel))
     ticks = []
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for legs, vel in cmds:
         t1 = time.perf_counter()
         tw.set_leg_commands(legs, vel)
         tw.step(n_sub)
         ticks.append(time.perf_counter() - t1)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
     r = tw.read()
     return {
         "twin_rtf": seconds / wall,
+        "twin_rtf_cpu": seconds / cpu,
         "twin_tick_us_p50_p99": [v * 1e6 for v in _pct(ticks)],
         "twin_final_pose": [float(v) for v in r.pose],
     }
@@ -167,11 +172,11 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
     from stewart_twin.viz import outputs
 
     cues = scenario_cues(resolve_scenario(scenario), dt_s=DT)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     res = run_closed_loop(cues, washout)
     t1 = time.perf_counter()
     outputs.write_run_outputs(res, out / "min", rrd=False, png=False)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.thread_time()
     import matplotlib.pyplot  # noqa: F401 - the one-off import, timed apart
     import rerun  # noqa: F401
 
@@ -190,6 +195,7 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
         "viz_import_s": t3 - t2,
         "outputs_all_s": t4 - t3,
         "rtf_min": dur / (t2 - t0),
+        "rtf_min_cpu": dur / (c2 - c0),
         "rtf_all": dur / (t1 - t0 + t4 - t3),
         "outputs_min_frac": (t2 - t1) / (t2 - t0),
         "outputs_all_frac": (t4 - t3) / (t1 - t0 + t4 - t3),
@@ -198,6 +204,57 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
         "step_p99_ms": solver.get("step_p99_ms"),
         "solve_median_ms": solver.get("median_ms"),
     }
+
+
+_PARTS = (
+    ("washout", None, "step"),
+    ("leg stage", "stewart_twin.loop:LegStage", "step"),
+    ("twin set", "stewart_twin.platform.twin:StewartTwin", "set_leg_commands"),
+    ("twin step", "stewart_twin.platform.twin:StewartTwin", "step"),
+    ("tick log", "stewart_twin.loop:TickLog", "append"),
+)
+
+
+def sec_parts(scenario: str, washout: str) -> dict:
+    """Wall time per cue period (us) of each part of one more closed-loop run, by timers
+    around the parts' methods; ``rest`` is the run's remainder (setup, park tail glue, metrics).
+    """
+    import importlib
+
+    from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
+    from stewart_twin.loop import run_closed_loop
+    from stewart_twin.registry import make_washout
+
+    cues = scenario_cues(resolve_scenario(scenario), dt_s=DT)
+    wo = make_washout(washout, cues, DT)
+    spent: dict[str, list[float]] = {}
+
+    def timed(owner: type, name: str, label: str) -> None:
+        fn = getattr(owner, name)
+
+        def wrapper(*a, **k):  # noqa: ANN002, ANN003, ANN202
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent.setdefault(label, []).append(time.perf_counter() - t0)
+
+        setattr(owner, name, wrapper)
+
+    for label, where, name in _PARTS:
+        if where is None:
+            owner = type(wo)
+        else:
+            mod, cls = where.split(":")
+            owner = getattr(importlib.import_module(mod), cls)
+        timed(owner, name, label)
+    t0 = time.perf_counter()
+    run_closed_loop(cues, wo)
+    wall = time.perf_counter() - t0
+    n = len(cues)
+    per = {k: sum(v) / n * 1e6 for k, v in spent.items()}
+    per["rest"] = wall / n * 1e6 - sum(per.values())
+    return {"parts_us_per_period": per}
 
 
 def sec_help(repeat: int) -> dict:
@@ -227,7 +284,10 @@ def worker(args: argparse.Namespace) -> dict:
         out.update(sec_help(args.help_repeat))
         return out
     with tempfile.TemporaryDirectory(prefix="bench_loop_") as tmp:
-        return sec_loop(args.scenario, args.washout, Path(tmp))
+        out = sec_loop(args.scenario, args.washout, Path(tmp))
+    if args.parts:
+        out.update(sec_parts(args.scenario, args.washout))
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -253,6 +313,21 @@ def _checkout(rev: str) -> Path:
     return dst
 
 
+def _median(runs: list) -> object:
+    """Median over repeated worker results, key by key (numbers, lists of numbers, dicts);
+    anything else (scores, counts) from the first run."""
+    import statistics
+
+    first = runs[0]
+    if isinstance(first, dict):
+        return {k: _median([r[k] for r in runs]) for k in first}
+    if isinstance(first, list) and all(isinstance(v, (int, float)) for v in first):
+        return [statistics.median(col) for col in zip(*runs, strict=True)]
+    if isinstance(first, float):
+        return statistics.median(runs)
+    return first
+
+
 def _fmt_pair(v: list[float], unit: str = "") -> str:
     return f"{v[0]:.3f} / {v[1]:.3f}{unit}"
 
@@ -261,11 +336,16 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
     mj = micro["mj_rtf_loop"]
     rows = [
         ("bare mj_step loop (1 call / ms), x real time", f"{mj:.1f}"),
+        ("bare mj_step loop, x real time on thread CPU time", f"{micro['mj_rtf_loop_cpu']:.1f}"),
         ("bare mj_step(nstep=10) per tick, x real time", f"{micro['mj_rtf_nstep']:.1f}"),
         ("bare mj_step, us / step", f"{micro['mj_us_per_step']:.1f}"),
         (
             "twin alone, x real time (ratio to bare loop)",
             f"{micro['twin_rtf']:.1f} ({micro['twin_rtf'] / mj:.2f})",
+        ),
+        (
+            "twin alone on thread CPU time (ratio to bare on CPU time)",
+            f"{micro['twin_rtf_cpu']:.1f} ({micro['twin_rtf_cpu'] / micro['mj_rtf_loop_cpu']:.2f})",
         ),
         ("twin tick p50 / p99, us", _fmt_pair(micro["twin_tick_us_p50_p99"])),
         ("bare DAQP solve p50 / p99, ms", _fmt_pair(micro["daqp_solve_ms_p50_p99"])),
@@ -291,11 +371,25 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
         )
         rows.append(
             (
+                f"{wo:9s} {sc:15s} x real time csv+json on thread CPU time (ratio to bare)",
+                f"{r['rtf_min_cpu']:.1f} ({r['rtf_min_cpu'] / micro['mj_rtf_loop_cpu']:.2f})",
+            )
+        )
+        rows.append(
+            (
                 f"{wo:9s} {sc:15s} outputs share csv+json | +png+rrd | viz import s",
                 f"{100 * r['outputs_min_frac']:.1f} % | {100 * r['outputs_all_frac']:.1f} % | "
                 f"{r['viz_import_s']:.2f}",
             )
         )
+        if "parts_us_per_period" in r:
+            parts = r["parts_us_per_period"]
+            rows.append(
+                (
+                    f"{wo:9s} {sc:15s} us / period: " + " | ".join(parts),
+                    " | ".join(f"{v:.0f}" for v in parts.values()),
+                )
+            )
         extra = f"score {r['score']:.12f}"
         if r.get("fallbacks") is not None:
             extra += f", fallbacks {r['fallbacks']}, step p99 {r['step_p99_ms']:.3f} ms"
@@ -312,6 +406,10 @@ def main() -> int:
     ap.add_argument("--mpc-s", type=float, default=60.0, help="cue seconds of section d")
     ap.add_argument("--help-repeat", type=int, default=5)
     ap.add_argument("--no-loop", action="store_true", help="skip section e")
+    ap.add_argument(
+        "--parts", action="store_true", help="section e: one more run per case, cost per part"
+    )
+    ap.add_argument("--repeat", type=int, default=1, help="runs per figure (medians shown)")
     ap.add_argument("--json", type=Path, help="write all figures here")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     ap.add_argument("--scenario", help=argparse.SUPPRESS)
@@ -327,14 +425,20 @@ def main() -> int:
         trees = {f"base {args.baseline}": _checkout(args.baseline), "this": HERE}
     common = ["--bare-s", str(args.bare_s), "--mpc-s", str(args.mpc_s)]
     common += ["--help-repeat", str(args.help_repeat)]
-    micro = {k: _run_worker(t, ["--worker", "micro", *common]) for k, t in trees.items()}
+    reps = range(max(args.repeat, 1))
+    # trees alternate inside each repetition, so both see the same load drift
+    micro_runs = [{k: _run_worker(t, ["--worker", "micro", *common]) for k, t in trees.items()}
+                  for _ in reps]  # fmt: skip
+    micro = {k: _median([r[k] for r in micro_runs]) for k in trees}
     loops: dict[str, dict] = {k: {} for k in trees}
     if not args.no_loop:
         for sc in args.scenarios.split(","):
             for wo in args.washouts.split(","):
-                for k, t in trees.items():
-                    argv = ["--worker", "loop", "--scenario", sc, "--washout", wo]
-                    loops[k][(sc, wo)] = _run_worker(t, argv)
+                argv = ["--worker", "loop", "--scenario", sc, "--washout", wo]
+                argv += ["--parts"] if args.parts else []
+                runs = [{k: _run_worker(t, argv) for k, t in trees.items()} for _ in reps]
+                for k in trees:
+                    loops[k][(sc, wo)] = _median([r[k] for r in runs])
     tables = {k: _report(k, micro[k], loops[k]) for k in trees}
     names = list(trees)
     width = max(len(r[0]) for r in tables[names[-1]])
@@ -342,7 +446,7 @@ def main() -> int:
         load = os.getloadavg()[0]
     except OSError:
         load = float("nan")
-    print(f"\nload average {load:.1f} on {os.cpu_count()} CPUs")
+    print(f"\nload average {load:.1f} on {os.cpu_count()} CPUs; medians of {len(reps)} run(s)")
     print(f"{'':{width}s}  " + "  ||  ".join(names))
     for i, (label, _) in enumerate(tables[names[-1]]):
         print(f"{label:{width}s}  " + "  ||  ".join(tables[k][i][1] for k in names))
