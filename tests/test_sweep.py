@@ -516,3 +516,20 @@ def test_sweep_report_peak_share_and_false_cue_quantiles():
     ]
     j = jolt_summary(renamed, ["classical", "classical-tuned#1", "classical-tuned#2"])
     assert j["baseline"] == "classical-tuned#1" and j["peak_share"]["classical-tuned#2"] == mpc
+
+
+def test_summary_of_a_non_finite_washout_axis_is_strict_json(tmp_path):
+    from stewart_twin.batch.sweep import SweepResult, summarise, write_summary
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        'name = "inf-axis"\nscenarios = ["nose_low"]\nwashouts = ["mpc"]\n'
+        "[washout.mpc]\ncausal_rough_thr = [[inf, inf, inf, inf, inf, inf], "
+        "[1.5, 1.5, 1.5, 1.5, 1.5, 1.5]]\n"
+    )
+    plan = load_spec(spec)
+    summary = summarise(plan, SweepResult(rows=[], ran=0, skipped=0, wall_s=0.0))
+    path = write_summary(tmp_path, summary)
+    doc = json.loads(path.read_text())
+    axes = [v["axes"]["washout.mpc.causal_rough_thr"] for v in doc["variants"].values()]
+    assert axes == [["inf"] * 6, [1.5] * 6]

@@ -496,6 +496,16 @@ def _f(x: str) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _json_value(v: Any) -> Any:
+    """A washout axis value for strict JSON: tuples as lists, non-finite floats as strings
+    (``"inf"``, as TOML writes them)."""
+    if isinstance(v, (tuple, list)):
+        return [_json_value(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    return v
+
+
 def _sum_of(rows: list[dict[str, str]], col: str) -> int | None:
     """Sum of an integer column over the rows where it is filled (None: nowhere)."""
     vals = [int(float(r[col])) for r in rows if r.get(col)]
@@ -506,18 +516,6 @@ def _max_of(rows: list[dict[str, str]], col: str) -> float | None:
     """Largest value of a float column over the rows where it is filled (None: nowhere)."""
     vals = [float(r[col]) for r in rows if r.get(col)]
     return max(vals) if vals else None
-
-
-def _peak_share(
-    num: dict[str, dict[str, str]], den: dict[str, dict[str, str]], flights: list[str]
-) -> dict[str, float | None]:
-    """Per channel, the share of ``flights`` where ``num``'s peak error is <= ``den``'s."""
-    out: dict[str, float | None] = {}
-    for c in CHANNELS:
-        col = f"{c}_peak_error"
-        le = [float(num[f][col]) <= float(den[f][col]) for f in flights]
-        out[c] = float(np.mean(le)) if le else None
-    return out
 
 
 def _quantiles(x: np.ndarray) -> dict[str, float | None]:
@@ -552,16 +550,14 @@ def summarise(
     ok_rows = [r for r in rows if r["status"] == "ok"]
     variants: dict[str, Any] = {}
     scores: dict[str, dict[str, float]] = {lab: {} for lab in labels}
-    by_flight: dict[str, dict[str, dict[str, str]]] = {lab: {} for lab in labels}
     for r in ok_rows:
         scores[r["variant"]][r["flight_id"]] = float(r["score"])
-        by_flight[r["variant"]][r["flight_id"]] = r
     for lab, var in zip(labels, plan.variants, strict=True):
         mine = [r for r in rows if r["variant"] == lab]
         okm = [r for r in mine if r["status"] == "ok"]
         variants[lab] = {
             "washout": var.washout,
-            "axes": {k: list(v) if isinstance(v, tuple) else v for k, v in var.axes.items()},
+            "axes": {k: _json_value(v) for k, v in var.axes.items()},
             "score": _quantiles(np.array([float(r["score"]) for r in okm])),
             "failed": len(mine) - len(okm),
             "violations_cmd": int(sum(int(r["violations_cmd"]) for r in okm)),
@@ -583,7 +579,6 @@ def summarise(
             entry = {"ratio": f"{b} / {a}", "numerator": b, "denominator": a}
             entry.update(_quantiles(ratio))
             entry["share_below_1"] = float(np.mean(ratio < 1.0)) if ratio.size else None
-            entry["peak_error_share_le"] = _peak_share(by_flight[b], by_flight[a], common)
             paired.append(entry)
     worst: dict[str, list[dict[str, Any]]] = {}
     for lab in labels:

@@ -301,17 +301,13 @@ def report_markdown(plan: Any, result: Any, summary: dict[str, Any], figures: li
             "Per flight flown by both (score of the first / score of the second); share < 1: "
             "flights where the first is better.",
             "",
-            "Peak error <=: per channel (surge, sway, heave, roll, pitch, yaw), the share of "
-            "flights where the first's largest perceived error is at most the second's.",
-            "",
-            "| ratio | flights | p10 | median | p90 | share < 1 | peak error <= |",
-            "|---|---|---|---|---|---|---|",
+            "| ratio | flights | p10 | median | p90 | share < 1 |",
+            "|---|---|---|---|---|---|",
         ]
         for p in s["paired"]:
-            peak = " / ".join(_fmt(v, 2) for v in (p.get("peak_error_share_le") or {}).values())
             lines.append(
                 f"| {p['ratio']} | {p['n']} | {_fmt(p['p10'])} | {_fmt(p['median'])} | "
-                f"{_fmt(p['p90'])} | {_fmt(p['share_below_1'], 2)} | {peak or '-'} |"
+                f"{_fmt(p['p90'])} | {_fmt(p['share_below_1'], 2)} |"
             )
     lines += ["", *jolt_markdown(jolt_summary(result.rows, list(s["variants"])))]
     lines += ["## Worst flights", ""]
