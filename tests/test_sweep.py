@@ -99,11 +99,14 @@ def reference(spec_path: Path, tmp_path_factory: pytest.TempPathFactory) -> list
     rows = read_results(out / "results.csv")
     for name in ("summary.json", "report.md", "sweep_scores.png", "sweep_paired.png"):
         assert (out / name).is_file(), name
-    # the worst run of each washout is saved as a normal run folder, linked from the report
+    # the worst run of each washout variant (the report's worst flights) is saved as a normal
+    # run folder, linked from the report
     summary = json.loads((out / "summary.json").read_text())
     report = (out / "report.md").read_text()
-    for washout in ("classical", "classical-tuned"):
-        worst = max((r for r in rows if r["washout"] == washout), key=lambda r: float(r["score"]))
+    variants = sorted({r["variant"] for r in rows})
+    assert len(variants) == 3  # the classical's parameter axis makes two of them
+    for variant in variants:
+        worst = max((r for r in rows if r["variant"] == variant), key=lambda r: float(r["score"]))
         folder = next((out / "runs").glob(f"*-{worst['run_id']}"))
         assert {p.name for p in folder.iterdir()} >= {"metrics.json", "timeseries.csv"}
         assert json.loads((folder / "metrics.json").read_text())["score"] == float(worst["score"])

@@ -379,8 +379,8 @@ def run_sweep(
     resume : bool
         Keep finished rows of an earlier sweep into ``out`` (else ``out`` must not hold one).
     save_runs : str
-        ``none``, ``worst`` (the ``worst_n`` highest-scoring ok runs per washout, re-run with
-        outputs at the end) or ``all``.
+        ``none``, ``worst`` (the ``worst_n`` highest-scoring ok runs per washout variant,
+        re-run with outputs at the end) or ``all``.
     saver : callable, optional
         ``saver(RunResult) -> {file name: bytes}`` (a module-level function), needed unless
         ``save_runs`` is ``none``.
@@ -464,11 +464,12 @@ def _save_worst(
     n: int,
     saver: Any,
 ) -> dict[str, str]:
-    """Re-run the ``n`` highest-scoring ok runs of each washout with outputs, and save them."""
+    """Re-run the ``n`` highest-scoring ok runs of each washout variant (the report's worst
+    flights, per variant label) with outputs, and save them."""
     by_id = {r.run_id: r for r in plan.runs}
     pick: list[Run] = []
-    for w in plan.washouts:
-        ok = [row for row in rows.values() if row["washout"] == w and row["status"] == "ok"]
+    for label in variant_labels(plan):
+        ok = [row for row in rows.values() if row["variant"] == label and row["status"] == "ok"]
         ok.sort(key=lambda row: (-float(row["score"]), by_id[row["run_id"]].index))
         pick += [by_id[row["run_id"]] for row in ok[:n]]
     todo = [r for r in pick if not (out / "runs" / run_folder_name(rows[r.run_id])).is_dir()]

@@ -46,7 +46,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="write run folders (timeseries, metrics, rrd, png) for no, the worst, or all runs",
     )
     parser.add_argument(
-        "--worst", type=int, default=5, metavar="N", help="runs per washout that count as worst"
+        "--worst",
+        type=int,
+        default=5,
+        metavar="N",
+        help="runs per washout variant that count as worst",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary lines")
 
