@@ -220,6 +220,19 @@ def test_workers_run_blas_on_one_thread():
         assert set(e.map(_worker_blas_threads, [None, None])[1]) == {1}  # and inside a task
 
 
+def _worker_profiler_on() -> bool:
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_embedded_workers_do_not_run_dasks_profiler():
+    from stewart_twin.batch.engine import Engine
+
+    with Engine(workers=1) as e:
+        assert set(e.client.run(_worker_profiler_on).values()) == {False}
+
+
 def test_one_worker_gives_identical_table(reference, spec_path, tmp_path):
     out = tmp_path / "one"
     assert cli.main(["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--quiet"]) == 0

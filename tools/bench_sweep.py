@@ -5,7 +5,9 @@
 1. Throughput: the same sweep (short direct-entry nose-low flights, 10 s, at sampled altitudes
    and turbulence seeds, through the classical and the tuned classical washout) on a fresh
    embedded cluster of 1 and of N workers; runs per second of the sweep itself (cluster start
-   excluded, flights included) and their ratio.
+   excluded, flights included) and their ratio. ``--pairs K`` alternates the 1- and N-worker
+   sweeps K times and reports each pair's ratio and their median: the host's speed drifts
+   between minutes, and a pair measured back to back sees the same host.
 2. Engine overhead ``1 - busy worker time / (workers x wall)``: busy time is the sum of the
    tasks' compute intervals in Dask's task stream (flights and runs); wall is the sweep's.
 3. Driver capacity: completions per second of a trivial task through one driver.
@@ -138,6 +140,13 @@ def bench_ceiling(spec: Path, workers: int, copies: int) -> dict[str, float]:
     return {"alone_s": alone, "together_s": mean, "ceiling": workers * alone / mean}
 
 
+def _clear(folder: Path) -> None:
+    """Remove a sweep's output folder so the next sweep starts fresh (not a resume)."""
+    import shutil
+
+    shutil.rmtree(folder, ignore_errors=True)
+
+
 def bench_trivial(workers: int, n: int) -> float:
     """Completions per second of a trivial task through one driver."""
     with Engine(workers=workers) as engine:
@@ -153,12 +162,18 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2, help="workers to compare with 1")
     ap.add_argument("--trivial", type=int, default=2000, help="trivial tasks (default 2000)")
     ap.add_argument("--copies", type=int, default=4, help="jobs per process of the ceiling (4)")
+    ap.add_argument("--pairs", type=int, default=1, help="alternated 1 / N sweeps (default 1)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as d:
         tmp = Path(d)
         spec = _spec(tmp, args.runs)
-        one = bench_sweep(spec, 1, tmp)
-        many = bench_sweep(spec, args.workers, tmp)
+        ratios = []
+        for _ in range(args.pairs):
+            one = bench_sweep(spec, 1, tmp)
+            many = bench_sweep(spec, args.workers, tmp)
+            ratios.append(many["runs_per_s"] / one["runs_per_s"])
+            for r in (one, many):
+                _clear(tmp / f"out{r['workers']}")
         ceil = bench_ceiling(spec, args.workers, args.copies)
     print(f"sweep of {one['runs']} runs ({one['failed']} failed), short flights (10 s)")
     print("workers | cluster start s | sweep wall s | runs/s | busy s | engine overhead")
@@ -170,6 +185,9 @@ def main() -> None:
     print(
         f"throughput ratio {args.workers} / 1 workers: {many['runs_per_s'] / one['runs_per_s']:.2f}"
     )
+    if len(ratios) > 1:
+        each = " ".join(f"{r:.2f}" for r in ratios)
+        print(f"alternated pairs: {each}; median {float(np.median(ratios)):.2f}")
     print(
         f"machine ceiling without the engine: one job alone {ceil['alone_s']:.2f} s, "
         f"{args.workers} at once {ceil['together_s']:.2f} s each -> {ceil['ceiling']:.2f} x; "

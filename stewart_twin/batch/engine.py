@@ -163,19 +163,25 @@ class Engine:
                 ) from None
             self._register_plugins()
             return self
+        import dask
         from distributed import LocalCluster
 
-        self.cluster = LocalCluster(
-            n_workers=self.workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            # None still binds the scheduler's HTTP server on a fixed 8787 (this Dask version);
-            # port 0 gives a free loopback port, so concurrent sweeps do not collide
-            dashboard_address="127.0.0.1:0",
-            worker_dashboard_address=None,
-            silence_logs=logging.ERROR if self.quiet_logs else logging.WARNING,
-        )
+        # Dask's statistical profiler samples every worker thread every 10 ms: about 9 % of a
+        # worker's time on these runs (tools/bench_sweep.py), for a view nobody reads here.
+        # The embedded workers are spawned with this setting (the nannies pass the config on).
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            self.cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                # None still binds the scheduler's HTTP server on a fixed 8787 (this Dask
+                # version); port 0 gives a free loopback port, so concurrent sweeps do not
+                # collide
+                dashboard_address="127.0.0.1:0",
+                worker_dashboard_address=None,
+                silence_logs=logging.ERROR if self.quiet_logs else logging.WARNING,
+            )
         self.client = Client(self.cluster)
         self._register_plugins()
         return self
