@@ -7,9 +7,10 @@ rotation, i.e. a rotational false cue. :class:`CueSplit` keeps, per channel,
 
 * a low-pass ``s`` of the cue (time constant ``tau_s``),
 * the running mean square ``m`` (window ``window_s``) of the cue's content above ``rough_hz``
-  (a one-pole high-pass), in Table 1 thresholds,
+  (a one-pole high-pass),
 
-and calls ``s + g (c - s)`` the sustained part, with the blend ``g = 1 / (1 + m / r0^2)``: a
+and, with ``r0`` the roughness given in Table 1 thresholds (``rough_thr`` times the channel's
+threshold), calls ``s + g (c - s)`` the sustained part, with the blend ``g = 1 / (1 + m / r0^2)``: a
 smooth cue (``m << r0^2``) is held as it is, a rough one is held only as its low-pass, the rest
 being a transient that the MPC predicts to decay. ``r0 = inf`` or ``tau_s = 0`` leaves the whole
 present cue sustained.
