@@ -145,9 +145,7 @@ class LegStage:
         log = getattr(self.safety, "log", None)
         if log is None:
             return {}
-        snap = log.before_park
-        if snap is None:
-            snap = {"steps_any": log.steps_any, "steps_active": dict(log.steps_active)}
+        snap = log.washout_phase()
         return {"steps_any": int(snap["steps_any"]), "steps_active": dict(snap["steps_active"])}
 
     @property

@@ -549,3 +549,25 @@ def test_summary_of_a_non_finite_washout_axis_is_strict_json(tmp_path):
     doc = json.loads(path.read_text())
     axes = [v["axes"]["washout.mpc.causal_rough_thr"] for v in doc["variants"].values()]
     assert axes == [["inf"] * 6, [1.5] * 6]
+
+
+def test_fly_population_names_the_flights_in_spec_order(spec_path):
+    from stewart_twin.analysis.tuning import load_population_data
+    from stewart_twin.batch.engine import Engine
+    from stewart_twin.batch.sweep import fly_population, fly_task
+
+    plan = load_spec(spec_path)
+    with Engine(workers=0) as engine:
+        flown, failed = fly_population(spec_path, engine)
+        data, failed_data = load_population_data(spec_path, engine)
+    assert failed == failed_data == []
+    assert (
+        [c.name for c in flown]
+        == [f"{f.scenario.name}-{f.flight_id}" for f in plan.flights]
+        == [d.name for d in data]
+    )
+    import numpy as np
+
+    first = fly_task(plan.flights[0].scenario)
+    np.testing.assert_array_equal(flown[0].f_mps2, first.f_mps2)
+    np.testing.assert_array_equal(data[0].f_mps2, first.f_mps2)

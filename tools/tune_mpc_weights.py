@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import ast
-import dataclasses
 import math
 import sys
 import time
@@ -32,11 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from stewart_twin.analysis.tuning import pattern_search
-from stewart_twin.batch.spec import load_spec
-from stewart_twin.batch.sweep import FlightFailure, fly_task
+from stewart_twin.batch.engine import Engine
+from stewart_twin.batch.sweep import fly_population
 from stewart_twin.cli.dispatch import add_engine_arguments, make_engine
 from stewart_twin.cli.sweep import resolve_spec
 from stewart_twin.core.threads import single_threaded_blas
+from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
 from stewart_twin.loop import run_closed_loop
 from stewart_twin.washout.mpc import MPCParams, MPCWashout
@@ -52,17 +52,11 @@ def _run(cues: object, q: tuple[float, ...] | None) -> tuple[float, int]:
     return float(m["score"]), int(m["legs"]["violations_cmd"] + m["legs"]["violations_measured"])
 
 
-def _flights(a: argparse.Namespace, engine: object) -> list[object]:
+def _flights(a: argparse.Namespace, engine: Engine) -> list[AircraftCues]:
     """The cues of the FAA four, or of ``a.flights`` evenly spaced flyable flights of a spec."""
     if a.spec is None:
         return [scenario_cues(resolve_scenario(s), dt_s=0.01) for s in FAA_SCENARIOS]
-    plan = load_spec(resolve_spec(a.spec))
-    cues = engine.map(fly_task, [f.scenario for f in plan.flights])
-    ok = [
-        dataclasses.replace(c, name=f"{f.scenario.name}-{f.flight_id}")
-        for f, c in zip(plan.flights, cues, strict=True)
-        if not isinstance(c, FlightFailure)
-    ]
+    ok, _failed = fly_population(resolve_spec(a.spec), engine)
     idx = np.unique(np.linspace(0, len(ok) - 1, min(a.flights, len(ok))).round().astype(int))
     return [ok[i] for i in idx]
 

@@ -297,27 +297,12 @@ def load_faa_data(dt_s: float = 0.01) -> list[ScenarioData]:
 def load_population_data(
     spec: str | Path, engine: Engine, dt_s: float = 0.01
 ) -> tuple[list[ScenarioData], list[str]]:
-    """Every flight of a sweep spec (:mod:`stewart_twin.batch.spec`), flown on ``engine``.
+    """Every flyable flight of a sweep spec, prepared for evaluation, and one line per flight
+    that could not be flown (:func:`stewart_twin.batch.sweep.fly_population`)."""
+    from stewart_twin.batch.sweep import fly_population
 
-    The spec's washouts and washout axes are ignored: only its population is used. Flights are
-    named ``<scenario>-<flight_id>`` and kept in spec order (deterministic for any worker
-    count). Returns the flown flights and one line per flight that could not be flown (an
-    entry that never met its FAA criterion is not an upset to tune on; a sweep lists it as a
-    failed row).
-    """
-    from stewart_twin.batch.spec import load_spec
-    from stewart_twin.batch.sweep import FlightFailure, fly_task
-
-    plan = load_spec(spec)
-    cues = engine.map(fly_task, [f.scenario for f in plan.flights])
-    out, failed = [], []
-    for f, c in zip(plan.flights, cues, strict=True):
-        name = f"{f.scenario.name}-{f.flight_id}"
-        if isinstance(c, FlightFailure):
-            failed.append(f"{name}: {c.error}")
-        else:
-            out.append(dataclasses.replace(ScenarioData.from_cues(c, dt_s), name=name))
-    return out, failed
+    flown, failed = fly_population(spec, engine)
+    return [ScenarioData.from_cues(c, dt_s) for c in flown], failed
 
 
 def _bounds_arrays() -> tuple[F64, F64]:

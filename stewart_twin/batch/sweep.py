@@ -124,6 +124,29 @@ def fly_task(scenario: Any) -> Any:
         return FlightFailure("flight: " + one_line(exc))
 
 
+def fly_population(spec: str | Path, engine: Engine) -> tuple[list[Any], list[str]]:
+    """The cues of every flight of a sweep spec, flown on ``engine`` (its washouts ignored).
+
+    Returns the flown flights' cues, named ``<scenario>-<flight_id>`` and in spec order
+    (deterministic for any worker count), and one line per flight that could not be flown
+    (an entry that never met its FAA criterion; a sweep lists it as a failed row).
+    """
+    import dataclasses
+
+    from stewart_twin.batch.spec import load_spec
+
+    plan = load_spec(spec)
+    cues = engine.map(fly_task, [f.scenario for f in plan.flights])
+    flown, failed = [], []
+    for f, c in zip(plan.flights, cues, strict=True):
+        name = f"{f.scenario.name}-{f.flight_id}"
+        if isinstance(c, FlightFailure):
+            failed.append(f"{name}: {c.error}")
+        else:
+            flown.append(dataclasses.replace(c, name=name))
+    return flown, failed
+
+
 def metric_values(metrics: dict[str, Any]) -> dict[str, Any]:
     """The results-row metric columns of a run's ``metrics.json`` mapping."""
     ch = metrics["channels"]

@@ -286,6 +286,15 @@ def threshold_score(
     return float(np.mean([channels[name].rms_error / thr[i] for i, name in enumerate(CHANNELS)]))
 
 
+def _pair(ref: ArrayLike, per: ArrayLike) -> tuple[F64, F64]:
+    """``ref`` and ``per`` as float arrays, checked to be both (N, 6)."""
+    r = np.asarray(ref, dtype=float)
+    p = np.asarray(per, dtype=float)
+    if r.ndim != 2 or r.shape[1] != 6 or p.shape != r.shape:
+        raise ValueError(f"ref and per must both be (N, 6), got {r.shape}, {p.shape}")
+    return r, p
+
+
 def score_perception(
     ref: ArrayLike,
     per: ArrayLike,
@@ -311,10 +320,7 @@ def score_perception(
     (dict of str -> ChannelScore, float)
         Per-channel metrics and the overall ``score``.
     """
-    r = np.asarray(ref, dtype=float)
-    p = np.asarray(per, dtype=float)
-    if r.ndim != 2 or r.shape[1] != 6 or p.shape != r.shape:
-        raise ValueError(f"ref and per must both be (N, 6), got {r.shape}, {p.shape}")
+    r, p = _pair(ref, per)
     rest = perceived_rest(model)
     thr = thresholds.all6
     channels = {
@@ -336,10 +342,7 @@ def perception_score(
     ``ref``, ``per``: perceived aircraft and simulator motion (N, 6), channel order
     :data:`CHANNELS` (m/s^2, rad/s).
     """
-    r = np.asarray(ref, dtype=float)
-    p = np.asarray(per, dtype=float)
-    if r.ndim != 2 or r.shape[1] != 6 or p.shape != r.shape:
-        raise ValueError(f"ref and per must both be (N, 6), got {r.shape}, {p.shape}")
+    r, p = _pair(ref, per)
     rest = perceived_rest(model)
     err = [rms(p[:, i] - r[:, i]) for i in range(6)]
     ref_rms = [rms(r[:, i] - float(rest[i])) for i in range(6)]

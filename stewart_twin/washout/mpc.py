@@ -876,7 +876,8 @@ class MPCWashout:
         else:
             sus = self._split.sustained
             f = p.cost.fx @ xc + self._fxr @ self._xr + self._fur @ sus
-            f += self._fut @ (self._cue - sus)
+            if self._split.active:  # else the transient part is zero
+                f += self._fut @ (self._cue - sus)
         if p.jerk_g0 is not None:
             f[:6] -= p.jerk_g0 * u_prev
         bl, bu = self._constraint_rows(x0)

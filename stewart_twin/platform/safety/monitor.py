@@ -74,7 +74,11 @@ class InterventionLog:
         """Log a non-counted event (e.g. ``park``, which also snapshots :attr:`before_park`)."""
         self.events.append((t_s, kind))
         if kind == "park" and self.before_park is None:
-            self.before_park = {
-                "steps_any": self.steps_any,
-                "steps_active": dict(self.steps_active),
-            }
+            self.before_park = self.washout_phase()
+
+    def washout_phase(self) -> dict[str, object]:
+        """``steps_any`` and a copy of ``steps_active`` of the washout phase: as they stood
+        when ``park`` was marked, or as they stand now before that."""
+        if self.before_park is not None:
+            return self.before_park
+        return {"steps_any": self.steps_any, "steps_active": dict(self.steps_active)}
