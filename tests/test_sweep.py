@@ -571,3 +571,20 @@ def test_fly_population_names_the_flights_in_spec_order(spec_path):
     first = fly_task(plan.flights[0].scenario)
     np.testing.assert_array_equal(flown[0].f_mps2, first.f_mps2)
     np.testing.assert_array_equal(data[0].f_mps2, first.f_mps2)
+    with Engine(workers=0) as engine:
+        two, _ = fly_population(spec_path, engine, flights=2)
+    assert [c.name for c in two] == [flown[0].name, flown[-1].name]
+    np.testing.assert_array_equal(two[-1].f_mps2, flown[-1].f_mps2)
+
+
+def test_evenly_spaced_keeps_both_ends_and_never_repeats():
+    from stewart_twin.batch.sweep import evenly_spaced
+
+    assert evenly_spaced(120, 24)[:3] == [0, 5, 10]
+    for total, n in ((120, 24), (115, 40), (7, 3), (5, 5), (3, 10), (9, 1)):
+        idx = evenly_spaced(total, n)
+        assert len(idx) == min(n, total) and idx == sorted(set(idx))
+        assert idx[0] == 0 and (n == 1 or idx[-1] == total - 1)
+    assert evenly_spaced(4, None) == [0, 1, 2, 3]
+    with pytest.raises(ValueError, match="n must be >= 1"):
+        evenly_spaced(4, 0)

@@ -2,21 +2,23 @@
 
 Objective: the mean over a set of flights (the four FAA scenarios, or with ``--spec`` an evenly
 spaced subset of ``--flights`` flights of a sweep spec's population, e.g. the bundled ``train``)
-of the closed-loop score of the MPC divided by that of ``classical-tuned`` (both run here
-through :func:`stewart_twin.loop.run_closed_loop`), subject to zero commanded and measured leg
-violations (a candidate with any is infeasible).
+of the closed-loop score of the MPC divided by that of ``--baseline`` (default ``classical``,
+the literature defaults: a fixed per-flight scale that does not move when the tuned classical
+is re-tuned; both run here through :func:`stewart_twin.loop.run_closed_loop`), subject to zero
+commanded and measured leg violations (a candidate with any is infeasible).
 The search is :func:`stewart_twin.analysis.tuning.pattern_search` on ``log q``: each sweep
 tries every weight times ``2**step`` and ``2**-step`` (``step`` = 1 at first), plus the
 combined move of every improving weight; the best move that gains more than 1e-4 is taken,
 otherwise the step halves. Deterministic (the loop is bit-identical); every sweep's runs are
 tasks of the batch engine (``--workers`` local processes, default the machine's cores, or the
-Dask scheduler at ``--address``), on cues flown once here and shared. The classical baseline was
-tuned on the same flights' population (``stewart-twin tune [--spec train]``).
+Dask scheduler at ``--address``), on cues flown once here and shared. The classical-tuned
+baseline is tuned on the same population (``stewart-twin tune --spec train --flights N``).
 
 Usage::
 
     .venv/bin/python tools/tune_mpc_weights.py [--start "(1.5,6,0.04,0.5,1,2)"] [--sweeps 3]
-        [--spec train --flights 24] [--workers N] [--address ADDR] [--log FILE]
+        [--spec train --flights 24] [--baseline classical] [--workers N] [--address ADDR]
+        [--log FILE]
 """
 
 from __future__ import annotations
@@ -45,9 +47,10 @@ RANGE_DOUBLINGS = 10.0
 """Each weight is searched within ``q0 * 2**(+-RANGE_DOUBLINGS)``."""
 
 
-def _run(cues: object, q: tuple[float, ...] | None) -> tuple[float, int]:
-    """One closed-loop run (an engine task): classical-tuned (``q`` None) or the MPC with ``q``."""
-    w = "classical-tuned" if q is None else MPCWashout(MPCParams(q=q), dt_s=0.01)
+def _run(cues: object, q: tuple[float, ...] | str) -> tuple[float, int]:
+    """One closed-loop run (an engine task): the baseline washout named ``q`` or the MPC with
+    weights ``q``."""
+    w = q if isinstance(q, str) else MPCWashout(MPCParams(q=q), dt_s=0.01)
     m = run_closed_loop(cues, w, washout_name="candidate").metrics
     return float(m["score"]), int(m["legs"]["violations_cmd"] + m["legs"]["violations_measured"])
 
@@ -56,9 +59,8 @@ def _flights(a: argparse.Namespace, engine: Engine) -> list[AircraftCues]:
     """The cues of the FAA four, or of ``a.flights`` evenly spaced flyable flights of a spec."""
     if a.spec is None:
         return [scenario_cues(resolve_scenario(s), dt_s=0.01) for s in FAA_SCENARIOS]
-    ok, _failed = fly_population(resolve_spec(a.spec), engine)
-    idx = np.unique(np.linspace(0, len(ok) - 1, min(a.flights, len(ok))).round().astype(int))
-    return [ok[i] for i in idx]
+    ok, _failed = fly_population(resolve_spec(a.spec), engine, flights=a.flights)
+    return ok
 
 
 def main() -> int:
@@ -67,6 +69,11 @@ def main() -> int:
     ap.add_argument("--sweeps", type=int, default=3)
     ap.add_argument("--spec", default=None, help="sweep spec (file or bundled name) to tune on")
     ap.add_argument("--flights", type=int, default=24, help="flights of --spec used (default 24)")
+    ap.add_argument(
+        "--baseline",
+        default="classical",
+        help="washout whose score divides the MPC's per flight (default classical)",
+    )
     add_engine_arguments(ap)
     ap.add_argument("--log", type=Path, default=None)
     a = ap.parse_args()
@@ -92,13 +99,13 @@ def main() -> int:
         say(f"{len(flown)} flights: " + " ".join(scen))
         cues = [engine.scatter(c) for c in flown]
 
-        def runs(qs: list[tuple[float, ...] | None]) -> list[tuple[float, int]]:
+        def runs(qs: list[tuple[float, ...] | str]) -> list[tuple[float, int]]:
             """Every scenario with each q, q-major (tasks take their flight from the cluster)."""
             futs = [engine.submit(_run, c, q) for q in qs for c in cues]
             return [f.result() for f in futs]
 
-        base = [s for s, _ in runs([None])]
-        say("classical-tuned " + " ".join(f"{s:.4f}" for s in base))
+        base = [s for s, _ in runs([a.baseline])]
+        say(f"{a.baseline} " + " ".join(f"{s:.4f}" for s in base))
 
         def evaluate_batch(xs: list[np.ndarray]) -> list[float]:
             qs = [tuple(float(v) for v in np.exp2(x)) for x in xs]

@@ -295,13 +295,14 @@ def load_faa_data(dt_s: float = 0.01) -> list[ScenarioData]:
 
 
 def load_population_data(
-    spec: str | Path, engine: Engine, dt_s: float = 0.01
+    spec: str | Path, engine: Engine, dt_s: float = 0.01, flights: int | None = None
 ) -> tuple[list[ScenarioData], list[str]]:
-    """Every flyable flight of a sweep spec, prepared for evaluation, and one line per flight
-    that could not be flown (:func:`stewart_twin.batch.sweep.fly_population`)."""
+    """The flyable flights of a sweep spec (all, or an evenly spaced subset of ``flights``),
+    prepared for evaluation, and one line per flight that could not be flown
+    (:func:`stewart_twin.batch.sweep.fly_population`)."""
     from stewart_twin.batch.sweep import fly_population
 
-    flown, failed = fly_population(spec, engine)
+    flown, failed = fly_population(spec, engine, flights)
     return [ScenarioData.from_cues(c, dt_s) for c in flown], failed
 
 

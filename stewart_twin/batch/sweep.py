@@ -124,9 +124,23 @@ def fly_task(scenario: Any) -> Any:
         return FlightFailure("flight: " + one_line(exc))
 
 
-def fly_population(spec: str | Path, engine: Engine) -> tuple[list[Any], list[str]]:
-    """The cues of every flight of a sweep spec, flown on ``engine`` (its washouts ignored).
+def evenly_spaced(n_total: int, n: int | None) -> list[int]:
+    """Indices of ``n`` items spread evenly over ``n_total`` (first and last included; all of
+    them when ``n`` is None or at least ``n_total``)."""
+    if n is None or n >= n_total:
+        return list(range(n_total))
+    if n < 1:
+        raise ValueError(f"evenly_spaced: n must be >= 1, got {n}")
+    return sorted({int(round(i * (n_total - 1) / max(n - 1, 1))) for i in range(n)})
 
+
+def fly_population(
+    spec: str | Path, engine: Engine, flights: int | None = None
+) -> tuple[list[Any], list[str]]:
+    """The cues of the flights of a sweep spec, flown on ``engine`` (its washouts ignored).
+
+    ``flights`` (optional) keeps an evenly spaced subset of that many of the spec's flights
+    (:func:`evenly_spaced` over the spec order, so every upset and aircraft is drawn from).
     Returns the flown flights' cues, named ``<scenario>-<flight_id>`` and in spec order
     (deterministic for any worker count), and one line per flight that could not be flown
     (an entry that never met its FAA criterion; a sweep lists it as a failed row).
@@ -136,9 +150,10 @@ def fly_population(spec: str | Path, engine: Engine) -> tuple[list[Any], list[st
     from stewart_twin.batch.spec import load_spec
 
     plan = load_spec(spec)
-    cues = engine.map(fly_task, [f.scenario for f in plan.flights])
+    chosen = [plan.flights[i] for i in evenly_spaced(len(plan.flights), flights)]
+    cues = engine.map(fly_task, [f.scenario for f in chosen])
     flown, failed = [], []
-    for f, c in zip(plan.flights, cues, strict=True):
+    for f, c in zip(chosen, cues, strict=True):
         name = f"{f.scenario.name}-{f.flight_id}"
         if isinstance(c, FlightFailure):
             failed.append(f"{name}: {c.error}")

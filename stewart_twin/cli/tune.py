@@ -39,6 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="tune on this sweep spec's population (a TOML file, or a bundled one by name: "
         "train, test, turbulence) instead of the four FAA scenarios",
     )
+    parser.add_argument(
+        "--flights",
+        type=int,
+        default=None,
+        help="with --spec: tune on an evenly spaced subset of this many of its flights",
+    )
     add_engine_arguments(parser)
     parser.add_argument(
         "--out", type=Path, default=TUNED_PATH, help=f"parameter file (default {TUNED_PATH})"
@@ -74,6 +80,8 @@ def main(args: argparse.Namespace) -> int:
 
     if args.popsize < 1 or args.maxiter < 1:
         raise UserError("--popsize and --maxiter must be >= 1")
+    if args.flights is not None and (args.flights < 1 or args.spec is None):
+        raise UserError("--flights must be >= 1 and needs --spec")
     with make_engine(args) as engine:
         engine.check_workers()
         print(f"tune: engine {engine.describe()}", flush=True)
@@ -84,7 +92,7 @@ def main(args: argparse.Namespace) -> int:
         else:
             spec = resolve_spec(args.spec)
             print(f"tune: flying the population of {spec.name} ...", flush=True)
-            data, failed = load_population_data(spec, engine)
+            data, failed = load_population_data(spec, engine, flights=args.flights)
             flights = f"the {len(data)} flights of sweep spec {spec.name}"
             for line in failed:
                 print(f"tune: skipped (not flyable) {line}", flush=True)
