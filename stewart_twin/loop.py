@@ -439,9 +439,10 @@ def _solver_metrics(washout: Washout) -> dict[str, Any] | None:
         v = get(key, None)
         if v is not None:
             out[key] = float(v)
-    soft = get("soft_solves", None)
-    if soft is not None:
-        out["soft_solves"] = int(soft)
+    for key in ("soft_solves", "rough_steps", "rough_switches"):
+        v = get(key, None)
+        if v is not None:
+            out[key] = int(v)
     return out
 
 

@@ -53,7 +53,11 @@ def test_roughness_is_the_mean_square_of_the_one_pole_high_pass() -> None:
             s.update(np.full(6, 2.0 * math.sin(2 * math.pi * f_hz * kk * DT)))
             if kk >= 2000:
                 ms.append(s._ms[0])
+                rough = s.roughness()
         np.testing.assert_allclose(np.mean(ms), _hp_gain_sq(f_hz) * 4.0 / 2.0, rtol=0.01)
+        # roughness(): the same in thresholds, RMS (this sample of the rippling mean square)
+        np.testing.assert_allclose(rough, np.sqrt(s._ms) / THR, rtol=1e-15)
+        np.testing.assert_allclose(rough, math.sqrt(_hp_gain_sq(f_hz) * 2.0) / THR, rtol=0.1)
 
 
 def test_a_rough_cue_is_sustained_only_as_its_low_pass() -> None:

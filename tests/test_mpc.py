@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -321,8 +322,9 @@ class FlakyBackend:
 def test_forced_failures_keep_loop_running_and_in_limits() -> None:
     fails = set(range(100, 104)) | set(range(250, 450)) | {600, 602, 604}
     backend = FlakyBackend(fails, raise_calls={300, 700})
-    # the fallback chain itself: no soft QP to rescue the injected "infeasible" solves
-    mpc = MPCWashout(MPCParams(soft_price=None), backend=backend)
+    # the fallback chain itself: no soft QP to rescue the injected "infeasible" solves, and
+    # one weight set (the violent cue reads as rough air, whose set has its own backend)
+    mpc = MPCWashout(MPCParams(soft_price=None, rough_enter_thr=math.inf), backend=backend)
     poses, vels, accs, _, _ = run(mpc, violent_cue, 800)
     st = mpc.stats
     n_bad = st.fallbacks["failed"] + st.fallbacks["infeasible"]
@@ -591,8 +593,119 @@ def test_broadband_forces_are_not_planned_as_sustained() -> None:
         return np.array([noise[k, 0], noise[k, 1], 0.0]), np.zeros(3)
 
     err = {}
-    for label, p in (("split", MPCParams(causal_rough_thr=1.5)), ("held", MPCParams())):
+    one_set = {"rough_enter_thr": math.inf}
+    for label, p in (
+        ("split", MPCParams(causal_rough_thr=1.5, **one_set)),
+        ("held", MPCParams(**one_set)),
+    ):
         _, _, _, y, r = run(MPCWashout(p), cue, n)
         err[label] = np.sqrt(np.mean((y - r) ** 2, axis=0))
     assert np.all(err["split"][:2] < 0.5 * err["held"][:2]), err
     assert np.all(err["split"][3:5] < 0.7 * err["held"][3:5]), err
+
+
+# ------------------------------------------------------------------------------------------
+# Rough-air gain schedule
+# ------------------------------------------------------------------------------------------
+def _band_noise(rms: float, n: int, seed: int = 7):
+    """Band-limited (0.3-3 Hz) surge / sway noise of ``rms`` m/s^2 as a cue function."""
+    from scipy.signal import butter, lfilter
+
+    rng = np.random.default_rng(seed)
+    b, a = butter(2, [0.3, 3.0], "bandpass", fs=1.0 / DT)
+    noise = lfilter(b, a, rng.standard_normal((n, 2)), axis=0)
+    noise *= rms / noise.std(axis=0)
+
+    def cue(t: float):
+        k = min(int(round(t / DT)), n - 1)
+        return np.array([noise[k, 0], noise[k, 1], 0.0]), np.zeros(3)
+
+    return cue
+
+
+def test_smooth_cues_never_leave_the_upset_weight_set() -> None:
+    """The FAA-like test cue is far below the rough-air threshold: the schedule stays on the
+    upset weights, bit-identical to a controller without a schedule."""
+    mpc = MPCWashout(MPCParams())
+    out = run(mpc, small_cue, 600)
+    ref = run(MPCWashout(MPCParams(rough_enter_thr=math.inf)), small_cue, 600)
+    assert mpc.stats.rough_steps == mpc.stats.rough_switches == 0
+    for a, b in zip(out, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_rough_air_set_with_unit_factors_plans_like_one_controller() -> None:
+    """With the rough-air set equal to the upset set (unit factors, a split threshold so high
+    that its blend is 1, the same decays), switching sets changes nothing: the state handed
+    to the rough-air controller and its plan handed back are exact."""
+    cue = _band_noise(1.2, 800)
+    same = MPCParams(
+        rough_enter_thr=0.5,
+        rough_leave_thr=0.4,
+        rough_hold_s=0.5,
+        rough_q_factor=1.0,
+        rough_split_thr=1e150,
+        rough_decay_s=MPCParams().causal_decay_s,
+    )
+    mpc = MPCWashout(same)
+    out = run(mpc, cue, 800)
+    ref = run(MPCWashout(MPCParams(rough_enter_thr=math.inf)), cue, 800)
+    assert mpc.stats.rough_steps > 600 and mpc.stats.rough_switches == 1
+    for a, b in zip(out, ref, strict=True):
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-9)
+
+
+def test_broadband_input_switches_to_the_rough_air_set_and_back() -> None:
+    """Severe-turbulence-like noise (1.2 m/s^2 RMS, ~3.5 thresholds above 1 Hz) switches to
+    the rough-air set once its roughness passes ``rough_enter_thr`` and the hold has passed,
+    and back after the noise stops; the rough-air plan's rotational false cues are smaller
+    than the upset set's, within every bound."""
+    n_noise, n = 1500, 2500
+    noise = _band_noise(1.2, n_noise)
+
+    def cue(t: float):
+        f, w = noise(t)
+        return (f if t < n_noise * DT else np.zeros(3)), w
+
+    prm = MPCParams()
+    mpc = MPCWashout(prm)
+    f0, w0 = cue(0.0)
+    mpc.reset(CueSample(0.0, ONE_G_MPS2 + f0, w0))
+    rough, poses = [], []
+    for k in range(n):
+        f, w = cue(k * DT)
+        poses.append(mpc.step(CueSample(k * DT, ONE_G_MPS2 + f, w)).pose)
+        rough.append(mpc._rough_on)
+    rough = np.array(rough)
+    on = np.flatnonzero(rough)
+    assert mpc.stats.rough_switches == 2 and mpc.stats.rough_steps == on.size
+    # step k is the (k+1)-th period since reset: not before the hold, soon after it
+    assert prm.rough_hold_s - 1e-9 <= (on[0] + 1) * DT < 5.0
+    # leaves once the noise stops and its 2 s mean square has decayed below the leave level
+    assert n_noise * DT < on[-1] * DT < n_noise * DT + 6.0
+    assert np.all(np.diff(on) == 1)  # one stretch: the hysteresis holds it
+    ll = leg_lengths(np.array(poses))
+    assert ll.min() >= GEOMETRY.rod_min_m and ll.max() <= GEOMETRY.rod_max_m
+    assert mpc.stats.max_box_violation < 1e-6
+    _, _, _, y, r = run(MPCWashout(prm), noise, n_noise)
+    _, _, _, y1, r1 = run(MPCWashout(MPCParams(rough_enter_thr=math.inf)), noise, n_noise)
+    k0 = on[0] + 100
+    err = np.sqrt(np.mean((y[k0:] - r[k0:]) ** 2, axis=0))
+    err1 = np.sqrt(np.mean((y1[k0:] - r1[k0:]) ** 2, axis=0))
+    assert np.all(err[3:5] < 0.5 * err1[3:5]), (err, err1)
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("rough_enter_thr", 0.0),
+        ("rough_leave_thr", 5.0),
+        ("rough_hold_s", -1.0),
+        ("rough_q_factor", (1, 1, 1, 0, 1, 1)),
+        ("rough_split_thr", math.inf),
+        ("rough_decay_s", 0.0),
+    ],
+)
+def test_rough_air_params_validation_names_the_field(field: str, value: object) -> None:
+    with pytest.raises(ValueError, match=field):
+        MPCParams(**{field: value})

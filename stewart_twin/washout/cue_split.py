@@ -63,7 +63,8 @@ class CueSplit:
         self._g_hp = float(_one_pole_gain(dt_s, np.array(1.0 / (2.0 * np.pi * rough_hz))))
         self._g_ms = float(min(1.0, dt_s / window_s))
 
-        r0 = np.asarray(rough_thr, dtype=float) * np.asarray(thresholds, dtype=float)
+        self._thr = np.asarray(thresholds, dtype=float)
+        r0 = np.asarray(rough_thr, dtype=float) * self._thr
         self._inv_r0sq = np.where(np.isfinite(r0), 1.0 / np.maximum(r0, 1e-300) ** 2, 0.0)
         self.active = bool(np.any((np.asarray(tau_s) > 0.0) & (self._inv_r0sq > 0.0)))
         self.reset(np.zeros(6))
@@ -74,6 +75,11 @@ class CueSplit:
         self._hp_lp = np.array(cue, dtype=float)
         self._ms = np.zeros(6)
         self.sustained = np.array(cue, dtype=float)
+
+    def roughness(self) -> F64:
+        """RMS of the cue above ``rough_hz`` over the window, in thresholds (6,) (0 when the
+        split is not active: then it does not measure)."""
+        return np.sqrt(self._ms) / self._thr
 
     def update(self, cue: F64) -> F64:
         """Take the present cue (6,), return its sustained part (6,) (also ``self.sustained``)."""

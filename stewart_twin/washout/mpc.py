@@ -35,8 +35,10 @@ pose and rate from measurements.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -258,6 +260,31 @@ class MPCParams:
     soft_rod_factor : float
         Rod-length rows are priced this many times higher: the rods are the physical end
         stops, the other rows guard them.
+    rough_enter_thr, rough_leave_thr : float
+        Gain schedule for rough air. The score divides each channel's RMS error by that
+        channel's cue scale, so the weights that serve an upset (sway quiet: any sway error
+        counts; roll and pitch rates large, or unrenderable) are wrong in broadband turbulence,
+        where surge and sway cues are many thresholds and rate cues are below threshold: there
+        every tilt used for a gust is a rotational false cue worth more than the sway it
+        renders. When the translational roughness (RMS above ``causal_rough_hz`` over the last
+        2 s, the larger of surge and sway, in Table 1 thresholds) exceeds ``rough_enter_thr``,
+        the plan comes from the rough-air weight set, until it falls below
+        ``rough_leave_thr``. Default 3.0 / 2.0 (measured roughness: FAA upsets and their
+        populations at most 1.2, Dryden light 0.6-1.6, moderate 1.0-2.6, severe 2.3-6.8,
+        docs/design-notes.md); ``rough_enter_thr`` inf: one weight set.
+    rough_hold_s : float
+        Least time (s) between two switches of the weight set. Default 2 s.
+    rough_q_factor : 6 floats
+        The rough-air set's ``q`` is ``q * rough_q_factor``. Default (1, 0.25, 1, 200, 200, 1):
+        sway, many thresholds of cue, weighs a quarter; roll and pitch rates, below threshold,
+        weigh as the score counts them (chosen on development turbulence seeds, not the
+        judged ones: docs/design-notes.md).
+    rough_split_thr : float
+        ``causal_rough_thr`` of the rough-air set (its cue split is on). Default 1.5.
+    rough_decay_s : 6 floats
+        ``causal_decay_s`` of the rough-air set. Default: heave decaying in 0.3 s (a gust's
+        heave reverses; held, it is rendered as a false heave cue), the rest as
+        ``causal_decay_s``'s default.
     """
 
     horizon_s: float = 2.0
@@ -293,6 +320,12 @@ class MPCParams:
     brake_omega_rad_s: float = 1.5
     soft_price: float | None = 1e5
     soft_rod_factor: float = 10.0
+    rough_enter_thr: float = 3.0
+    rough_leave_thr: float = 2.0
+    rough_hold_s: float = 2.0
+    rough_q_factor: tuple[float, ...] = (1.0, 0.25, 1.0, 200.0, 200.0, 1.0)
+    rough_split_thr: float = 1.5
+    rough_decay_s: tuple[float, ...] = (math.inf, math.inf, 0.3, 0.5, 0.5, 0.5)
 
     def __post_init__(self) -> None:
         def chk(name: str, ok: bool, rng: str) -> None:
@@ -388,6 +421,44 @@ class MPCParams:
             math.isfinite(self.soft_rod_factor) and self.soft_rod_factor >= 1.0,
             "finite >= 1",
         )
+        self._check_rough_air(chk)
+
+    def _check_rough_air(self, chk: Callable[[str, bool, str], None]) -> None:
+        """Validate (and normalise to 6-tuples) the rough-air gain-schedule fields."""
+        chk("rough_enter_thr", self.rough_enter_thr > 0.0, "> 0 (inf = one weight set)")
+        chk(
+            "rough_leave_thr",
+            math.isfinite(self.rough_leave_thr)
+            and 0.0 < self.rough_leave_thr <= self.rough_enter_thr,
+            "finite, in (0, rough_enter_thr]",
+        )
+        chk("rough_hold_s", math.isfinite(self.rough_hold_s) and self.rough_hold_s >= 0, ">= 0")
+        fac = np.broadcast_to(np.asarray(self.rough_q_factor, dtype=float), (6,))
+        chk(
+            "rough_q_factor",
+            bool(np.all(np.isfinite(fac) & (fac > 0.0))),
+            "6 finite numbers (or one) > 0",
+        )
+        object.__setattr__(self, "rough_q_factor", tuple(float(x) for x in fac))
+        chk(
+            "rough_split_thr",
+            math.isfinite(self.rough_split_thr) and self.rough_split_thr > 0.0,
+            "finite > 0",
+        )
+        dec = np.broadcast_to(np.asarray(self.rough_decay_s, dtype=float), (6,))
+        chk("rough_decay_s", bool(np.all(dec > 0.0)), "6 numbers (or one) > 0, inf = hold")
+        object.__setattr__(self, "rough_decay_s", tuple(float(x) for x in dec))
+
+    def rough_air(self) -> MPCParams:
+        """The rough-air weight set: these parameters with the ``rough_*`` overrides applied
+        and no schedule of its own."""
+        return dataclasses.replace(
+            self,
+            q=tuple(a * b for a, b in zip(self.q, self.rough_q_factor, strict=True)),
+            causal_rough_thr=(self.rough_split_thr,) * 6,
+            causal_decay_s=self.rough_decay_s,
+            rough_enter_thr=math.inf,
+        )
 
     def cost_weights(
         self, limits: WorkspaceLimits = TABLE4, thresholds: PerceptionThresholds = TABLE1
@@ -443,6 +514,10 @@ class MPCStats:
         Largest slack a soft plan used on any row (the row's unit: m, m/s, m/s^2).
     slack_sum : float
         Sum of all slack used by soft plans.
+    rough_steps : int
+        Steps planned with the rough-air weight set (``MPCParams.rough_enter_thr``).
+    rough_switches : int
+        Switches between the weight sets.
     """
 
     step_times_s: list[float] = field(default_factory=list)
@@ -456,6 +531,8 @@ class MPCStats:
     soft_solves: int = 0
     max_slack: float = 0.0
     slack_sum: float = 0.0
+    rough_steps: int = 0
+    rough_switches: int = 0
 
     @property
     def max_constraint_violation(self) -> float:
@@ -637,7 +714,9 @@ class MPCWashout:
     vestibular : VestibularModel, optional
         Perception model (default the literature model).
     backend : QPBackend, optional
-        Solver object overriding ``params.solver`` (fault injection, comparisons).
+        Solver object overriding ``params.solver`` (fault injection, comparisons) for the
+        upset weight set; the rough-air set (``params.rough_enter_thr``) has its own
+        ``params.solver`` backend (a backend keeps one Hessian's factorisation).
     """
 
     def __init__(
@@ -771,6 +850,13 @@ class MPCWashout:
                 self._rod_t = tuple(_yaw_parts(g, self._tr) for g in (p.rods.p, p.rods.v))
                 self._rod_buf = (np.empty_like(p.rods.p), np.empty_like(p.rods.v))
         self._a_rot = np.zeros_like(self._a_full)
+        # Rough-air weight set: a second controller on the same model and state, whose
+        # (always active) cue split also measures the roughness that selects it.
+        self._rough_lane: MPCWashout | None = None
+        if math.isfinite(prm.rough_enter_thr):
+            self._rough_lane = MPCWashout(
+                prm.rough_air(), self.dt_s, limits, self.geometry, preview, self.vestibular
+            )
         self.reset(CueSample(0.0, ONE_G_MPS2.copy(), np.zeros(3)))
 
     # -- interface --------------------------------------------------------------------------
@@ -799,6 +885,11 @@ class MPCWashout:
         except Exception:  # noqa: BLE001 - a failed warm-up just leaves no plan
             self._have_plan = False
         self.stats = MPCStats()
+        self._rough_on = False
+        self._since_switch_s = 0.0
+        if self._rough_lane is not None:
+            self._rough_lane.reset(first)
+            self._rough_lane.stats = self.stats
 
     def observe(self, pose: ArrayLike, vel: ArrayLike) -> None:
         """Re-synchronise the platform pose and rate (6 each) with a measurement."""
@@ -822,12 +913,16 @@ class MPCWashout:
         if np.all(np.isfinite(u_new)) and u_new.shape == (6,):
             self._cue = u_new
             self._split.update(u_new)
+            if self._rough_lane is not None:
+                self._rough_lane._split.update(u_new)
         else:
             st.fallbacks["bad_input"] += 1
         self._t_s = float(sample.t_s)
+        if self._rough_lane is not None:
+            self._schedule()
         u = None
         try:
-            u = self._solve()
+            u = self._lane_solve() if self._rough_on else self._solve()
         except Exception:  # noqa: BLE001 - step() must never raise
             st.fallbacks["error"] += 1
             st.iterations.append(-1)
@@ -849,6 +944,37 @@ class MPCWashout:
         return PoseCommand(self._x[POS].copy(), self._x[VEL].copy(), u.copy())
 
     # -- internals --------------------------------------------------------------------------
+    _LANE_STATE = ("_x", "_u_prev", "_cue", "_xr", "_t_s", "_plan", "_plan_age", "_x_at_plan",
+                   "_have_plan")  # fmt: skip
+    """What the rough-air controller takes from this one to plan a step."""
+    _PLAN_STATE = ("_plan", "_plan_age", "_x_at_plan", "_have_plan")
+    """What it hands back."""
+
+    def _schedule(self) -> None:
+        """Choose the weight set for this step from the translational roughness (hysteresis
+        ``rough_enter_thr`` / ``rough_leave_thr``, at least ``rough_hold_s`` between switches)."""
+        prm = self.params
+        self._since_switch_s += self.dt_s
+        if self._since_switch_s >= prm.rough_hold_s:
+            r = self._rough_lane._split.roughness()
+            rough = max(r[0], r[1])
+            if rough > prm.rough_enter_thr if not self._rough_on else rough < prm.rough_leave_thr:
+                self._rough_on = not self._rough_on
+                self._since_switch_s = 0.0
+                self.stats.rough_switches += 1
+        self.stats.rough_steps += self._rough_on
+
+    def _lane_solve(self) -> F64 | None:
+        """One plan of the rough-air controller from this controller's state."""
+        lane = self._rough_lane
+        for name in self._LANE_STATE:
+            setattr(lane, name, getattr(self, name))
+        try:
+            return lane._solve()
+        finally:
+            for name in self._PLAN_STATE:
+                setattr(self, name, getattr(lane, name))
+
     def _reference_horizon(self) -> F64:
         """Perceived reference at grid points 1..N (preview mode), shape (6N,)."""
         t = self._t_s + self._times
