@@ -561,7 +561,8 @@ def test_safety_layer_does_not_need_to_brake_the_mpc() -> None:
     new = active(MPCParams())
     assert new.get("rod_brake", 0) == 0 and new.get("leg_vel_limit", 0) == 0
     assert new.get("leg_backstop", 0) == 0 and new.get("rod_clip", 0) == 0
-    assert new.get("leg_acc_limit", 0) <= 8  # measured 2 (Jacobian-rate term, not modelled)
+    # measured 2 before the rows carried J_dot v and the schedule took this cue as rough air
+    assert new.get("leg_acc_limit", 0) == 0
     old = active(
         MPCParams(
             rod_margin_m=0.01,
@@ -602,6 +603,30 @@ def test_broadband_forces_are_not_planned_as_sustained() -> None:
         err[label] = np.sqrt(np.mean((y - r) ** 2, axis=0))
     assert np.all(err["split"][:2] < 0.5 * err["held"][:2]), err
     assert np.all(err["split"][3:5] < 0.7 * err["held"][3:5]), err
+
+
+def test_leg_acceleration_rows_carry_the_jacobian_rate_term() -> None:
+    """At a constant pose rate v the legs still accelerate, ``l'' = J_dot v`` (the second
+    derivative of ``l(p + v t)``); the rows' estimate from the Jacobians at the neighbouring
+    rod points of a straight trajectory matches it (central difference over the points'
+    spacing: up to 0.15 s)."""
+    from stewart_twin.platform.kinematics import lengths_and_jacobian
+
+    mpc = MPCWashout()
+    t_rod = mpc.problem.pred.grid.times_s[mpc.problem.rods.points]
+    p0 = np.array([0.1, -0.05, 0.02, 0.05, -0.04, 0.1])
+    v = np.array([0.6, -0.5, 0.3, 0.3, 0.25, -0.3])
+    pbar = p0 + v * t_rod[:, None]
+    _, jac = lengths_and_jacobian(pbar)
+    drift = mpc._leg_acc_drift(jac, np.tile(v, (t_rod.size, 1))).reshape(-1, 6)
+    h = 1e-4
+    pts = pbar[mpc._la_pt]
+    exact = (leg_lengths(pts + v * h) - 2 * leg_lengths(pts) + leg_lengths(pts - v * h)) / h**2
+    assert np.abs(exact).max() > 0.5  # a term worth modelling at these rates
+    np.testing.assert_allclose(drift, exact, atol=0.06)
+    np.testing.assert_allclose(drift[:2], exact[:2], atol=0.01)  # the executed moves: 10 ms
+    held = mpc._leg_acc_drift(np.repeat(jac[:1], t_rod.size, axis=0), np.zeros((t_rod.size, 6)))
+    np.testing.assert_array_equal(held, 0.0)
 
 
 # ------------------------------------------------------------------------------------------

@@ -454,7 +454,13 @@ def _hand_metrics() -> dict:
         "channels": channels,
         "legs": {"min_m": 1.35, "max_m": 1.85, "violations_cmd": 0, "violations_measured": 0},
         "safety": {"pose_accel": 2, "actuator_saturation": 1},
-        "solver": {"p99_ms": 4.5, "fallbacks": 1, "soft_solves": 7, "max_slack": 0.03125},
+        "solver": {
+            "p99_ms": 4.5,
+            "fallbacks": 1,
+            "soft_solves": 7,
+            "max_slack": 0.03125,
+            "rough_steps": 120,
+        },
         "wall_s": 2.0,
     }
 
@@ -466,7 +472,7 @@ def test_new_columns_carry_the_metrics_values(spec_path):
     header = columns(plan)
     for c in CHANNELS:
         assert f"{c}_peak_error" in header and f"{c}_false_cue_peak" in header
-    assert {"soft_solves", "max_slack"} <= set(header)
+    assert {"soft_solves", "max_slack", "rough_steps"} <= set(header)
     m = _hand_metrics()
     outcome = {"status": "ok", "error": "", "metrics": metric_values(m)}
     row = make_row(plan, plan.runs[0], outcome, variant_labels(plan))
@@ -475,9 +481,11 @@ def test_new_columns_carry_the_metrics_values(spec_path):
         assert float(row[f"{c}_peak_error"]) == 1.5 + k == m["channels"][c]["peak_error"]
         assert float(row[f"{c}_false_cue_peak"]) == 0.25 * k
     assert row["soft_solves"] == "7" and float(row["max_slack"]) == 0.03125
+    assert row["rough_steps"] == "120"
     m["solver"] = None  # a washout without a solver: empty cells
     row = make_row(plan, plan.runs[0], {**outcome, "metrics": metric_values(m)}, ["x"] * 3)
     assert row["soft_solves"] == row["max_slack"] == row["solver_p99_ms"] == ""
+    assert row["rough_steps"] == ""
 
 
 def _jolt_row(variant: str, flight: str, peaks, false_surge: float, status="ok") -> dict:

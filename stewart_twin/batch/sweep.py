@@ -29,8 +29,9 @@ per channel (surge, sway, heave, roll, pitch, yaw) ``<channel>_nrmse``, ``<chann
 ``safety_active_fraction`` (share of the washout's steps, park ramp excluded, on which any
 intervention was active; empty without a safety layer), ``actuator_saturation``
 (samples); ``solver_fallbacks``, ``solver_p99_ms``, ``soft_solves`` (steps re-planned by the
-soft QP) and ``max_slack`` (its largest slack, in the slackened row's unit: m, m/s or m/s^2)
-(empty for washouts without a solver, or without a soft QP); ``wall_s`` (the run's own wall
+soft QP) and ``max_slack`` (its largest slack, in the slackened row's unit: m, m/s or m/s^2),
+``rough_steps`` (MPC steps planned with its rough-air weight set) (empty for washouts without
+a solver, without a soft QP or without a gain schedule); ``wall_s`` (the run's own wall
 time, s).
 """
 
@@ -81,6 +82,7 @@ METRIC_COLUMNS: tuple[str, ...] = (
         "solver_p99_ms",
         "soft_solves",
         "max_slack",
+        "rough_steps",
         "wall_s",
     )
 )
@@ -186,6 +188,7 @@ def metric_values(metrics: dict[str, Any]) -> dict[str, Any]:
         solver_p99_ms=solver.get("p99_ms") if solver else None,
         soft_solves=solver.get("soft_solves") if solver else None,
         max_slack=solver.get("max_slack") if solver else None,
+        rough_steps=solver.get("rough_steps") if solver else None,
         wall_s=metrics["wall_s"],
     )
     return row
@@ -551,6 +554,12 @@ def _sum_of(rows: list[dict[str, str]], col: str) -> int | None:
     return int(sum(vals)) if vals else None
 
 
+def _count_positive(rows: list[dict[str, str]], col: str) -> int | None:
+    """Rows where an integer column is filled and > 0 (None: filled nowhere)."""
+    vals = [int(float(r[col])) for r in rows if r.get(col)]
+    return sum(v > 0 for v in vals) if vals else None
+
+
 def _max_of(rows: list[dict[str, str]], col: str) -> float | None:
     """Largest value of a float column over the rows where it is filled (None: nowhere)."""
     vals = [float(r[col]) for r in rows if r.get(col)]
@@ -609,6 +618,8 @@ def summarise(
             "solver_fallbacks": _sum_of(okm, "solver_fallbacks"),
             "soft_solves": _sum_of(okm, "soft_solves"),
             "max_slack": _max_of(okm, "max_slack"),
+            "rough_steps": _sum_of(okm, "rough_steps"),
+            "runs_in_rough_air": _count_positive(okm, "rough_steps"),
         }
     paired = []
     for j, b in enumerate(labels):

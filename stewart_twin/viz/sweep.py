@@ -274,20 +274,22 @@ def report_markdown(plan: Any, result: Any, summary: dict[str, Any], figures: li
         "",
         "| variant | n | failed | median | p10 | p90 | mean | runs with safety interventions "
         "| largest safety-active share | rod violations (cmd / measured) | solver fallbacks "
-        "| soft solves (max slack) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| soft solves (max slack) | rough-air steps (runs) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for lab, v in s["variants"].items():
         q = v["score"]
         soft = v.get("soft_solves")
         soft_txt = "-" if soft is None else f"{soft} ({_fmt(v.get('max_slack'), 4)})"
         fb = v.get("solver_fallbacks")
+        rough = v.get("rough_steps")
+        rough_txt = "-" if rough is None else f"{rough} ({v.get('runs_in_rough_air')})"
         lines.append(
             f"| {lab} | {q['n']} | {v['failed']} | {_fmt(q['median'])} | {_fmt(q['p10'])} | "
             f"{_fmt(q['p90'])} | {_fmt(q['mean'])} | {v['runs_with_safety_interventions']} | "
             f"{_fmt(v.get('safety_active_fraction_max'), 4)} | "
             f"{v['violations_cmd']} / {v['violations_measured']} | "
-            f"{'-' if fb is None else fb} | {soft_txt} |"
+            f"{'-' if fb is None else fb} | {soft_txt} | {rough_txt} |"
         )
     axes_of = {lab: v["axes"] for lab, v in s["variants"].items() if v["axes"]}
     if axes_of:

@@ -194,9 +194,11 @@ class MPCParams:
         Leg-speed rows ``|J(pbar) v| <= leg_vel_max`` at the rod points. Default 0.95 m/s (the
         safety layer's 1.0 m/s, of which it plans with 0.995, less linearisation slack).
     leg_acc_max_mps2 : float or None
-        Leg-acceleration rows ``|J(pose at the move's start) u| <= leg_acc_max`` on every move
-        (the ``J_dot v`` term, ~v^2 / l < 0.4 m/s^2 at the speeds seen, is covered by the
-        slack). Default 4.5 m/s^2 (the safety layer's 5.0, planned with 0.995).
+        Leg-acceleration rows ``|J(pose at the move's start) u + J_dot v| <= leg_acc_max`` on
+        every move, ``J_dot v`` from the Jacobians along the linearisation trajectory (up to
+        ~v^2 / l, 0.5 m/s^2 at the speeds seen: without it the safety layer's leg-acceleration
+        limit acted on bank upsets). Default 4.5 m/s^2 (the safety layer's 5.0, planned with
+        0.995, less linearisation slack).
     leg_rows_horizon_s : float
         The leg speed / acceleration rows cover the rod points and moves of the first
         ``leg_rows_horizon_s`` of the plan (s). Default 0.5 s: only the first period of a plan
@@ -793,6 +795,12 @@ class MPCWashout:
             self._la_pt = np.array(
                 [0 if i == 0 else int(np.flatnonzero(pts <= i - 1)[-1]) for i in starts[:n_la]]
             )
+            # Their J_dot v term (the legs' acceleration at constant pose rate) from the
+            # Jacobians at the neighbouring rod points of the linearisation trajectory.
+            t_rod = p.pred.grid.times_s[pts]
+            nxt = np.minimum(self._la_pt + 1, pts.size - 1)
+            prv = np.maximum(self._la_pt - 1, 0)
+            self._la_fd = (prv, nxt, 1.0 / (t_rod[nxt] - t_rod[prv]))
             # (row, column) of the diagonal 6 x 6 block of each move in _a_full
             blk = np.arange(n_la)[:, None, None] * 6
             i6 = np.arange(6)
@@ -1171,8 +1179,17 @@ class MPCWashout:
         if self._m_la:
             self._a_full[self._la_idx] = jac[self._la_pt]
             amax = np.full(self._m_la, prm.leg_acc_max_mps2 if not recover else 1e9)
-            bl_list.append(-amax)
-            bu_list.append(amax)
+            drift = self._leg_acc_drift(jac, vbar)
+            bl_list.append(-amax - drift)
+            bu_list.append(amax - drift)
+
+    def _leg_acc_drift(self, jac: F64, vbar: F64) -> F64:
+        """``J_dot v`` (m/s^2) at the leg-acceleration rows' points, ``(6 n_la,)``: the leg
+        acceleration at a constant pose rate, by a central (last point: backward) difference of
+        the Jacobians along the linearisation trajectory (0 about a held pose)."""
+        prv, nxt, inv_dt = self._la_fd
+        jdot = (jac[nxt] - jac[prv]) * inv_dt[:, None, None]
+        return np.matmul(jdot, vbar[self._la_pt][:, :, None]).ravel()
 
     def _transformed_rows(self, cy: float, sy: float) -> F64:
         """All rows on the DAQP variables, ``_a_full T(psi) R^-1``, from pre-multiplied parts.
