@@ -894,7 +894,8 @@ class MPCWashout:
             self._have_plan = False
         self.stats = MPCStats()
         self._rough_on = False
-        self._since_switch_s = 0.0
+        self._since_switch = 0  # periods
+        self._hold = round(self.params.rough_hold_s / self.dt_s)
         if self._rough_lane is not None:
             self._rough_lane.reset(first)
             self._rough_lane.stats = self.stats
@@ -962,13 +963,13 @@ class MPCWashout:
         """Choose the weight set for this step from the translational roughness (hysteresis
         ``rough_enter_thr`` / ``rough_leave_thr``, at least ``rough_hold_s`` between switches)."""
         prm = self.params
-        self._since_switch_s += self.dt_s
-        if self._since_switch_s >= prm.rough_hold_s:
+        self._since_switch += 1
+        if self._since_switch >= self._hold:
             r = self._rough_lane._split.roughness()
             rough = max(r[0], r[1])
             if rough > prm.rough_enter_thr if not self._rough_on else rough < prm.rough_leave_thr:
                 self._rough_on = not self._rough_on
-                self._since_switch_s = 0.0
+                self._since_switch = 0
                 self.stats.rough_switches += 1
         self.stats.rough_steps += self._rough_on
 
