@@ -5,7 +5,8 @@ spaced subset of ``--flights`` flights of a sweep spec's population, e.g. the bu
 of the closed-loop score of the MPC divided by that of ``--baseline`` (default ``classical``,
 the literature defaults: a fixed per-flight scale that does not move when the tuned classical
 is re-tuned; both run here through :func:`stewart_twin.loop.run_closed_loop`), subject to zero
-commanded and measured leg violations (a candidate with any is infeasible).
+commanded and measured leg violations (a candidate with any is infeasible) and, with
+``--faa-guard TOL``, to no FAA scenario scoring more than ``TOL`` above the starting weights.
 The search is :func:`stewart_twin.analysis.tuning.pattern_search` on ``log q``: each sweep
 tries every weight times ``2**step`` and ``2**-step`` (``step`` = 1 at first), plus the
 combined move of every improving weight; the best move that gains more than 1e-4 is taken,
@@ -17,8 +18,8 @@ baseline is tuned on the same population (``stewart-twin tune --spec train --fli
 Usage::
 
     .venv/bin/python tools/tune_mpc_weights.py [--start "(1.5,6,0.04,0.5,1,2)"] [--sweeps 3]
-        [--spec train --flights 24] [--baseline classical] [--workers N] [--address ADDR]
-        [--log FILE]
+        [--spec train --flights 24 --faa-guard 0.01] [--baseline classical] [--workers N]
+        [--address ADDR] [--log FILE]
 """
 
 from __future__ import annotations
@@ -70,6 +71,13 @@ def main() -> int:
     ap.add_argument("--spec", default=None, help="sweep spec (file or bundled name) to tune on")
     ap.add_argument("--flights", type=int, default=24, help="flights of --spec used (default 24)")
     ap.add_argument(
+        "--faa-guard",
+        type=float,
+        default=None,
+        help="with --spec: a candidate scoring more than this above the start q on any of the "
+        "four FAA scenarios is infeasible (they stay the named compare scenarios)",
+    )
+    ap.add_argument(
         "--baseline",
         default="classical",
         help="washout whose score divides the MPC's per flight (default classical)",
@@ -97,30 +105,44 @@ def main() -> int:
         flown = _flights(a, engine)
         scen = [c.name for c in flown]
         say(f"{len(flown)} flights: " + " ".join(scen))
-        cues = [engine.scatter(c) for c in flown]
+        guard = a.faa_guard is not None and a.spec is not None
+        guard_cues = [scenario_cues(resolve_scenario(s), dt_s=0.01) for s in FAA_SCENARIOS]
+        cues = [engine.scatter(c) for c in flown + (guard_cues if guard else [])]
+        n_obj = len(flown)
 
-        def runs(qs: list[tuple[float, ...] | str]) -> list[tuple[float, int]]:
-            """Every scenario with each q, q-major (tasks take their flight from the cluster)."""
-            futs = [engine.submit(_run, c, q) for q in qs for c in cues]
+        def runs(
+            qs: list[tuple[float, ...] | str], on: list | None = None
+        ) -> list[tuple[float, int]]:
+            """Every scenario (of ``on``, default all) with each q, q-major (tasks take their
+            flight from the cluster)."""
+            futs = [engine.submit(_run, c, q) for q in qs for c in (cues if on is None else on)]
             return [f.result() for f in futs]
 
-        base = [s for s, _ in runs([a.baseline])]
+        base = [s for s, _ in runs([a.baseline], cues[:n_obj])]
         say(f"{a.baseline} " + " ".join(f"{s:.4f}" for s in base))
+        guard_ref: list[float] = []
+        if guard:
+            guard_ref = [s for s, _ in runs([tuple(float(v) for v in q0)], cues[n_obj:])]
+            say(f"FAA guard: start q scores {[round(s, 4) for s in guard_ref]} + {a.faa_guard}")
 
         def evaluate_batch(xs: list[np.ndarray]) -> list[float]:
             qs = [tuple(float(v) for v in np.exp2(x)) for x in xs]
             out = runs(qs)
             vals = []
             for i, q in enumerate(qs):
-                runs_q = out[i * len(scen) : (i + 1) * len(scen)]
-                ratio = sum(o[0] / b for o, b in zip(runs_q, base, strict=True)) / len(scen)
-                viol = sum(o[1] for o in runs_q)
+                all_q = out[i * len(cues) : (i + 1) * len(cues)]
+                runs_q, faa_q = all_q[:n_obj], all_q[n_obj:]
+                ratio = sum(o[0] / b for o, b in zip(runs_q, base, strict=True)) / n_obj
+                viol = sum(o[1] for o in all_q)
+                worse = [o[0] > r + a.faa_guard for o, r in zip(faa_q, guard_ref, strict=True)]
                 say(
                     f"q={[round(v, 4) for v in q]} mean ratio {ratio:.4f} "
-                    f"scores {[round(o[0], 4) for o in runs_q]} violations {viol} "
-                    f"({time.perf_counter() - t0:.0f} s)"
+                    f"scores {[round(o[0], 4) for o in runs_q]} violations {viol}"
+                    + (f" FAA {[round(o[0], 4) for o in faa_q]}" if faa_q else "")
+                    + (" (FAA guard broken)" if any(worse) else "")
+                    + f" ({time.perf_counter() - t0:.0f} s)"
                 )
-                vals.append(ratio if viol == 0 else math.inf)
+                vals.append(ratio if viol == 0 and not any(worse) else math.inf)
             return vals
 
         xb, fb, n_eval = pattern_search(
