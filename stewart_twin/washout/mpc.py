@@ -137,7 +137,7 @@ class MPCParams:
         scores (docs/design-notes.md).
     q : 6 floats
         Perceived-error weights, errors counted in Table 1 thresholds. Default
-        (3, 24, 0.01, 0.5, 0.5, 4). The score is the mean over channels of
+        (3, 24, 0.01, 1, 0.5, 4). The score is the mean over channels of
         ``RMS(error_i) / scale_i`` with ``scale_i = max(RMS of the cue_i, threshold_i)``, while the
         QP minimises ``sum q_i error_i^2``; the weight that makes the QP's marginal trade-offs
         those of the score is ``q_i ~ threshold_i^2 / (scale_i RMS(error_i))``. A causal
@@ -145,9 +145,10 @@ class MPCParams:
         surge cues of 2-5 thresholds, sway quiet (any false sway cue counts: large weight),
         heave sustained 2 g pulls no washout renders (tiny weight, so it does not claim the
         shared rod stroke), roll and pitch rates mostly unrenderable, yaw quiet. The values
-        come from a coordinate search (``tools/tune_mpc_weights.py``) about that reasoning,
-        stopped where the MPC stays clean on the tests' violent multi-axis cue
-        (docs/design-notes.md).
+        come from coordinate searches (``tools/tune_mpc_weights.py``) about that reasoning:
+        on the four FAA scenarios, stopped where the MPC stays clean on the tests' violent
+        multi-axis cue, then on the train population with the FAA four kept within 0.01
+        (roll 0.5 -> 1; docs/design-notes.md).
     r : 6 floats
         Acceleration effort. Small (0.01): effort is not a cue; it regularises the QP and
         discourages bang-bang inputs the linear model would forgive but the actuators would not.
@@ -295,7 +296,7 @@ class MPCParams:
     move_growth: float = 1.6
     n_fine: int = 2
     constraint_stride: int = 3
-    q: tuple[float, ...] = (3.0, 24.0, 0.01, 0.5, 0.5, 4.0)
+    q: tuple[float, ...] = (3.0, 24.0, 0.01, 1.0, 0.5, 4.0)
     r: tuple[float, ...] = (0.01, 0.01, 0.01, 0.01, 0.01, 0.01)
     w_pos: tuple[float, ...] = (0.5, 0.5, 0.5, 0.01, 0.01, 1.0)
     w_vel: tuple[float, ...] = (0.2, 0.2, 0.2, 0.2, 0.2, 0.2)
