@@ -1289,9 +1289,31 @@ class MPCWashout:
         room = np.where(vel > 0.0, lim.pos_max - pos, pos - lim.pos_min)
         hard = np.abs(d) >= 0.8 * room
         u = np.where(hard, -np.sign(vel) * lim.acc_max, u)
+        u = self._brake_legs(pos, vel, np.clip(u, -lim.acc_max, lim.acc_max))
         u = np.clip(u, -lim.acc_max, lim.acc_max)
         # Never push the rate past its limit within the period.
         return np.clip(u, (-lim.vel_max - vel) / dt, (lim.vel_max - vel) / dt)
+
+    def _brake_legs(self, pos: F64, vel: F64, u: F64) -> F64:
+        """The brake's input with every leg whose stopping distance (at ``rod_brake_acc_mps2``,
+        default 4 m/s^2, plus one period) reaches its rod end decelerated at that rate: the
+        pose-space pull toward neutral can cross the stroke ends, which are not a box in pose."""
+        lbar, jac = lengths_and_jacobian(pos[None, :], self.geometry)
+        ll, j = lbar[0], jac[0]
+        ldot = j @ vel
+        a_brk = self.params.rod_brake_acc_mps2 or 4.0
+        g = self.geometry
+        stop = ldot * np.abs(ldot) / (2.0 * a_brk) + ldot * self.dt_s
+        room = np.where(ldot > 0.0, g.rod_max_m - ll, ll - g.rod_min_m)
+        danger = np.abs(stop) >= 0.8 * room
+        if not danger.any():
+            return u
+        a_leg = j @ u
+        a_leg[danger] = -np.sign(ldot[danger]) * a_brk
+        try:
+            return np.linalg.solve(j, a_leg)
+        except np.linalg.LinAlgError:
+            return u
 
     def _check_realised(self, u: F64) -> None:
         st = self.stats
