@@ -575,24 +575,30 @@ def test_safety_layer_does_not_need_to_brake_the_mpc() -> None:
     assert old.get("rod_brake", 0) > 100
 
 
+def _band_noise(rms: float, n: int, seed: int = 7):
+    """Band-limited (0.3-3 Hz) surge / sway noise of ``rms`` m/s^2 as a cue function."""
+    from scipy.signal import butter, lfilter
+
+    rng = np.random.default_rng(seed)
+    b, a = butter(2, [0.3, 3.0], "bandpass", fs=1.0 / DT)
+    noise = lfilter(b, a, rng.standard_normal((n, 2)), axis=0)
+    noise *= rms / noise.std(axis=0)
+
+    def cue(t: float):
+        k = min(int(round(t / DT)), n - 1)
+        return np.array([noise[k, 0], noise[k, 1], 0.0]), np.zeros(3)
+
+    return cue
+
+
 def test_broadband_forces_are_not_planned_as_sustained() -> None:
     """Band-limited (0.3-3 Hz) surge / sway noise of 1.2 m/s^2 RMS, like severe turbulence:
     held as sustained, each sample is worth a tilt (a rotational false cue) that the next
     reverses; with the sustained / transient split the linear model's perceived errors fall
     (measured: surge / sway 0.60 / 0.50 -> 0.15 / 0.14 m/s^2, roll / pitch 0.099 / 0.080 ->
     0.048 / 0.032 rad/s)."""
-    from scipy.signal import butter, lfilter
-
-    rng = np.random.default_rng(7)
     n = 2000
-    b, a = butter(2, [0.3, 3.0], "bandpass", fs=1.0 / DT)
-    noise = lfilter(b, a, rng.standard_normal((n, 2)), axis=0)
-    noise *= 1.2 / noise.std(axis=0)
-
-    def cue(t: float):
-        k = min(int(round(t / DT)), n - 1)
-        return np.array([noise[k, 0], noise[k, 1], 0.0]), np.zeros(3)
-
+    cue = _band_noise(1.2, n)
     err = {}
     one_set = {"rough_enter_thr": math.inf}
     for label, p in (
@@ -632,22 +638,6 @@ def test_leg_acceleration_rows_carry_the_jacobian_rate_term() -> None:
 # ------------------------------------------------------------------------------------------
 # Rough-air gain schedule
 # ------------------------------------------------------------------------------------------
-def _band_noise(rms: float, n: int, seed: int = 7):
-    """Band-limited (0.3-3 Hz) surge / sway noise of ``rms`` m/s^2 as a cue function."""
-    from scipy.signal import butter, lfilter
-
-    rng = np.random.default_rng(seed)
-    b, a = butter(2, [0.3, 3.0], "bandpass", fs=1.0 / DT)
-    noise = lfilter(b, a, rng.standard_normal((n, 2)), axis=0)
-    noise *= rms / noise.std(axis=0)
-
-    def cue(t: float):
-        k = min(int(round(t / DT)), n - 1)
-        return np.array([noise[k, 0], noise[k, 1], 0.0]), np.zeros(3)
-
-    return cue
-
-
 def test_smooth_cues_never_leave_the_upset_weight_set() -> None:
     """The FAA-like test cue is far below the rough-air threshold: the schedule stays on the
     upset weights, bit-identical to a controller without a schedule."""

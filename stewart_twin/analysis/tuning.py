@@ -1,4 +1,4 @@
-"""Tuning of the classical washout on the four FAA scenarios (``stewart-twin tune``).
+"""Tuning of the classical washout on the FAA scenarios or a population (``stewart-twin tune``).
 
 Problem
 -------
