@@ -176,6 +176,19 @@ def test_engage_ramps_authority_in():
     assert np.abs(v[:, 0]).max() == pytest.approx(math.pi / (2 * ramp) * 0.05, rel=2e-3)
 
 
+def test_a_washout_starting_at_rest_engages_at_once():
+    """A first command at the parked pose has nothing to ramp in: a slow motion that starts
+    there is passed through unscaled (a ramp would multiply it by the raised cosine)."""
+    layer = SafetyLayer(SafetyParams(engage_ramp_s=2.0), dt_s=DT)
+    n = int(3 / DT)
+    t = np.arange(n) * DT
+    amp = np.array([0.05, -0.03, 0.02, 0.02, -0.01, 0.015])
+    motion = (1.0 - np.cos(np.pi * t / 3.0))[:, None] * amp  # from rest, within Table 4
+    _, _, pose = run(layer, [cmd(m) for m in motion])
+    np.testing.assert_allclose(pose[1:], motion, atol=1e-12)
+    assert layer.steps_active.get("pose_acc_limit", 0) == 0
+
+
 def test_profiles():
     assert engage_profile(-1.0, 2.0) == 0.0 and engage_profile(2.0, 2.0) == 1.0
     assert engage_profile(1.0, 2.0) == pytest.approx(0.5)

@@ -45,7 +45,10 @@ class SafetyParams:
         Largest plausible body-rate component of a cue (rad/s); default 720 deg/s (likewise).
     engage_ramp_s : float
         Raised-cosine ramp of the washout's authority in, after reset and after a fault (s);
-        0 engages at once.
+        0 engages at once. After reset a first command at the parked pose (within 1 mm /
+        1 mrad, a washout starting at rest) engages at once too: scaling a command that then
+        moves only distorts it (the raised cosine's rate times the command's rate pushed an
+        MPC at its Table 4 acceleration past it).
     park_ramp_s : float
         Shortest ramp back to park (s); lengthened so that peak rates stay below
         ``park_rate_fraction`` times the Table 1 thresholds (:func:`park_ramp_s_for`).

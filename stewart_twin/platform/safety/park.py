@@ -80,6 +80,10 @@ def park_ramp_s_for(
     return float(max(minimum_s, float(np.max(t_rot)), float(np.max(t_tr))))
 
 
+AT_REST_TOL: float = 1e-3
+"""A first command within this of the parked pose (m, rad; every DOF) engages at once."""
+
+
 class ParkScheduler:
     """The engage / fault / park gain and the held target it scales.
 
@@ -108,6 +112,7 @@ class ParkScheduler:
         """Parked, gain about to ramp in."""
         self.held = np.zeros(6)  # last valid, authority-scaled target (before the gain)
         self.phase = 0.0 if self.params.engage_ramp_s > 0.0 else 1.0
+        self._first = True  # no command taken since reset
         self.fault = False
         self.park_requested = False
         self.ramp_down_s = self.params.park_ramp_s
@@ -139,6 +144,11 @@ class ParkScheduler:
             self._start_ramp_down()
         if pose is not None:
             self.fault = False
+            if self._first and float(np.abs(pose).max()) <= AT_REST_TOL:
+                # the washout starts at the parked pose: nothing to ramp in (scaling a command
+                # that then moves would only distort it; the pose stage's limits still apply)
+                self.phase = 1.0
+            self._first = False
             if self.phase < 1.0:
                 ramp = self.params.engage_ramp_s
                 self.phase = 1.0 if ramp <= 0.0 else min(1.0, self.phase + dt / ramp)
