@@ -22,9 +22,10 @@ Commanded leg limits are checked on the 1 kHz set-point trace ``l_k + v_k tau``;
 actuator forces and the closed-chain error at the washout instants (100 Hz).
 
 Engage and park: the safety layer ramps the washout's authority in over its ``engage_ramp_s``
-from the parked neutral pose (at once when the washout's first command is that pose). After the last cue sample the loop calls ``begin_park()`` and
-keeps stepping the layer (no command: the washout is not stepped, the layer ignores commands
-while parking) and the twin until the layer reports ``is_parked``: a raised-cosine ramp from
+from the parked neutral pose (at once when the washout's first command is that pose). After
+the last cue sample the loop calls ``begin_park()`` and keeps stepping the layer (no command:
+the washout is not stepped, the layer ignores commands while parking) and the twin until the
+layer reports ``is_parked``: a raised-cosine ramp from
 the pose the platform actually holds, at most half the Table 1 thresholds. This tail is not
 scored and not in ``timeseries.csv`` (one row per cue sample); it is in the leg-limit, force
 and saturation metrics, and summarised in ``metrics.json["park"]`` (parked, duration, peak head
