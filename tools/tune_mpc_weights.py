@@ -106,8 +106,10 @@ def main() -> int:
         scen = [c.name for c in flown]
         say(f"{len(flown)} flights: " + " ".join(scen))
         guard = a.faa_guard is not None and a.spec is not None
-        guard_cues = [scenario_cues(resolve_scenario(s), dt_s=0.01) for s in FAA_SCENARIOS]
-        cues = [engine.scatter(c) for c in flown + (guard_cues if guard else [])]
+        guard_cues = (
+            [scenario_cues(resolve_scenario(s), dt_s=0.01) for s in FAA_SCENARIOS] if guard else []
+        )
+        cues = [engine.scatter(c) for c in flown + guard_cues]
         n_obj = len(flown)
 
         def runs(

@@ -144,7 +144,7 @@ class ParkScheduler:
             self._start_ramp_down()
         if pose is not None:
             self.fault = False
-            if self._first and float(np.abs(pose).max()) <= AT_REST_TOL:
+            if self._first and float(np.abs(pose - self.held).max()) <= AT_REST_TOL:
                 # the washout starts at the parked pose: nothing to ramp in (scaling a command
                 # that then moves would only distort it; the pose stage's limits still apply)
                 self.phase = 1.0
