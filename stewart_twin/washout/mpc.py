@@ -1301,7 +1301,7 @@ class MPCWashout:
         lbar, jac = lengths_and_jacobian(pos[None, :], self.geometry)
         ll, j = lbar[0], jac[0]
         ldot = j @ vel
-        a_brk = self.params.rod_brake_acc_mps2 or 4.0
+        a_brk = self.params.rod_brake_acc_mps2 or MPCParams.rod_brake_acc_mps2
         g = self.geometry
         stop = ldot * np.abs(ldot) / (2.0 * a_brk) + ldot * self.dt_s
         room = np.where(ldot > 0.0, g.rod_max_m - ll, ll - g.rod_min_m)
