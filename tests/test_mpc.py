@@ -131,6 +131,7 @@ def test_rod_rows_match_exact_ik_to_first_order() -> None:
         ("q", (1, 1, 1)),
         ("r", (0, 1, 1, 1, 1, 1)),
         ("rod_margin_m", -1.0),
+        ("box_margin", 0.01),
         ("reference", "oracle"),
         ("n_moves", 1),
         ("time_budget_s", 0.0),
@@ -244,6 +245,26 @@ def test_large_inputs_respect_every_bound_and_exact_rods() -> None:
     # Predicted near-term rods: the linearisation error stays within 2 cm of the stroke
     # (measured 12 mm); realised rods are exact (checked above).
     assert worst_pred_rod <= 0.02
+
+
+def _yaw_to_the_face(t: float):
+    """A yaw rate held long enough to drive the platform to its Table 4 yaw face and back."""
+    return np.zeros(3), np.array([0.0, 0.0, 0.8 * (0.5 < t < 6.0) - 0.8 * (8.0 < t < 14.0)])
+
+
+@pytest.mark.parametrize("cue", [_yaw_to_the_face, violent_cue])
+def test_plans_on_a_box_face_keep_the_margin(cue) -> None:
+    """A plan resting on a Table 4 face stays ``box_margin`` inside it: on the face itself the
+    solver's tolerance can put a command outside (2e-10 rad of yaw seen in a bank upset), and
+    the safety layer clips and counts every such command. Without the margin these runs sit on
+    the face exactly."""
+    poses, *_ = run(MPCWashout(), cue, 1600)
+    over = np.maximum(poses - TABLE4.pos_max, TABLE4.pos_min - poses).max(axis=1)
+    margin = MPCParams().box_margin
+    assert over.max() <= -0.5 * margin
+    assert over.max() >= -2.0 * margin  # the face is reached: the rows bind
+    bare, *_ = run(MPCWashout(MPCParams(box_margin=0.0)), cue, 1600)
+    assert np.maximum(bare - TABLE4.pos_max, TABLE4.pos_min - bare).max() > -0.5 * margin
 
 
 def test_rods_bind_for_large_inputs() -> None:

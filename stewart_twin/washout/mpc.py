@@ -173,6 +173,11 @@ class MPCParams:
     rods : bool
         Include the linearised rod-length rows (eq 15). Default True (they bind for this
         geometry: about +-0.55 m surge).
+    box_margin : float
+        Every Table 4 pose and rate row of the plan (box and stopping envelope) is tightened by
+        this much (m, rad, m/s, rad/s), [0, 1e-3]. Default 1e-6: a plan resting on a face
+        otherwise lands up to the solver's tolerance outside it (2e-10 rad of yaw seen), and
+        the safety layer counts and clips every command outside the box.
     rod_margin_m : float
         Stroke kept free at both ends of the rods (m), [0, 0.1], at every constrained point
         after the first. Default 0.04 m: the safety layer downstream
@@ -304,6 +309,7 @@ class MPCParams:
     terminal_vel: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     w_jerk: tuple[float, ...] = (0.01, 0.01, 0.01, 0.01, 0.01, 0.5)
     rods: bool = True
+    box_margin: float = 1e-6
     rod_margin_m: float = 0.04
     rod_margin_first_m: float = 0.031
     rod_brake_acc_mps2: float | None = 4.0
@@ -366,6 +372,7 @@ class MPCParams:
         for name in ("q", "r", "w_pos", "w_vel", "terminal_pos", "terminal_vel", "w_jerk"):
             object.__setattr__(self, name, _vec6(name, getattr(self, name)))
         chk("r", min(self.r) > 0.0, "> 0 (keeps the QP strictly convex)")
+        chk("box_margin", 0.0 <= self.box_margin <= 1e-3, "in [0, 1e-3]")
         chk("rod_margin_m", 0.0 <= self.rod_margin_m <= 0.1, "in [0, 0.1]")
         chk(
             "rod_margin_first_m",
@@ -649,7 +656,7 @@ def build_mpc_problem(
     pred = condense(sys, grid)
     cost = condensed_cost(pred, params.cost_weights(limits, thresholds))
     pts = constraint_points(grid.n_points, params.constraint_stride, params.n_fine)
-    box = box_rows(pred, pts, limits)
+    box = box_rows(pred, pts, limits, params.box_margin)
     rods = RodRows(pred, pts, geometry, params.rod_margin_m) if params.rods else None
     lb, ub = input_bounds(grid.n_moves, limits)
     ref_x, ref_u = _reference_maps(ves, grid, params.causal_decay_s)
@@ -1094,8 +1101,9 @@ class MPCWashout:
         mb, m2 = self._m_box, self._m_box + self._m_brk
         self._a_full[mb:m2] = gp + c[:, None] * gv
         off = fp @ x0 + c * (fv @ x0)
-        bl_list = [bl_box, self.limits.pos_min - off]
-        bu_list = [bu_box, self.limits.pos_max - off]
+        margin = self.params.box_margin
+        bl_list = [bl_box, self.limits.pos_min + margin - off]
+        bu_list = [bu_box, self.limits.pos_max - margin - off]
         if p.rods is not None:
             self._rod_rows(x0, m2, bl_list, bu_list)
         return np.concatenate(bl_list), np.concatenate(bu_list)

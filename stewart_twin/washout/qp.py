@@ -169,17 +169,21 @@ class BoxRows:
 
 
 def box_rows(
-    pred: CondensedPrediction, points: NDArray[np.int64], limits: WorkspaceLimits
+    pred: CondensedPrediction,
+    points: NDArray[np.int64],
+    limits: WorkspaceLimits,
+    margin: float = 0.0,
 ) -> BoxRows:
     """Table 4 pose and rate limits at grid points ``points`` (0-based: point k ends interval k).
 
-    Rows per point: pose (6) then rate (6).
+    Rows per point: pose (6) then rate (6). ``margin`` (m, rad, m/s, rad/s) shrinks every
+    bound, so that a plan resting on a face stays inside it after the solver's tolerance.
     """
     pts = np.asarray(points, dtype=np.int64)
     a = np.concatenate([np.vstack([pred.gam[k][POS], pred.gam[k][VEL]]) for k in pts])
     ax = np.concatenate([np.vstack([pred.phi[k][POS], pred.phi[k][VEL]]) for k in pts])
-    lo1 = np.concatenate([limits.pos_min, -limits.vel_max])
-    hi1 = np.concatenate([limits.pos_max, limits.vel_max])
+    lo1 = np.concatenate([limits.pos_min, -limits.vel_max]) + margin
+    hi1 = np.concatenate([limits.pos_max, limits.vel_max]) - margin
     return BoxRows(pts, a, ax, np.tile(lo1, pts.size), np.tile(hi1, pts.size))
 
 
