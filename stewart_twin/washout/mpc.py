@@ -227,10 +227,14 @@ class MPCParams:
     causal_decay_s : 6 floats (or one)
         Causal mode: time constants (s) with which the present cue deviation (specific force
         surge / sway / heave, rates roll / pitch / yaw) is assumed to decay toward 1 g level
-        flight over the horizon; ``inf`` holds it. Default: specific force held (sustained
-        forces are common and tilt coordination needs to expect them), rates decaying in
-        0.5 s (a held rate would predict an ever-growing attitude whose tilt the platform would
-        have to cancel, making every rotational cue look expensive).
+        flight over the horizon; ``inf`` holds it. Default: surge and heave force held
+        (sustained forces are common and tilt coordination needs to expect them), sway force
+        decaying in 2 s (in coordinated flight a lateral force is the sideslip transient of a
+        roll-in or roll-out; held, a half-second spike made the plan roll at full Table 4
+        acceleration, with a surge jolt: on 22 train flights the worst bank-upset surge peak
+        error fell from 1.78 to 1.18 m/s^2 and the mean score from 0.512 to 0.510), rates
+        decaying in 0.5 s (a held rate would predict an ever-growing attitude whose tilt the
+        platform would have to cancel, making every rotational cue look expensive).
     causal_sustained_s, causal_rough_thr : 6 floats (or one)
         Causal mode: the present cue deviation is split
         (:class:`~stewart_twin.washout.cue_split.CueSplit`) into a *sustained* part,
@@ -318,7 +322,7 @@ class MPCParams:
     leg_rows_horizon_s: float = 0.5
     yaw_frame: bool = True
     reference: str = "causal"
-    causal_decay_s: tuple[float, ...] = (math.inf, math.inf, math.inf, 0.5, 0.5, 0.5)
+    causal_decay_s: tuple[float, ...] = (math.inf, 2.0, math.inf, 0.5, 0.5, 0.5)
     causal_sustained_s: tuple[float, ...] = (3.0, 3.0, 0.0, 0.0, 0.0, 0.0)
     causal_transient_s: tuple[float, ...] = (0.3, 0.3, 0.3, 0.3, 0.3, 0.3)
     causal_rough_thr: tuple[float, ...] = (math.inf,) * 6
