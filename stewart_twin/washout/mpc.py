@@ -554,20 +554,39 @@ class MPCStats:
         return max(self.max_box_violation, self.max_rod_violation_m)
 
 
-def _yaw_mix(parts: tuple[F64, F64, F64], cy: float, sy: float, out: F64) -> F64:
-    """``parts[0] + cos(psi) parts[1] + sin(psi) parts[2]`` written into ``out``.
+class _YawMix:
+    """``parts[0] + cos(psi) parts[1] + sin(psi) parts[2]`` kept in ``out``.
 
-    The yaw change of variables of a fixed matrix, from its three pre-multiplied parts
-    (``cy``, ``sy``: cosine and sine of the yaw angle).
+    The yaw change of variables of a fixed matrix, from its three pre-multiplied parts. Only
+    the rows that the yaw angle reaches (those on the x / y moves) are recomputed per call; the
+    others equal ``parts[0]`` and are written once, here.
     """
-    np.multiply(parts[1], cy, out=out)
-    out += parts[0]
-    out += sy * parts[2]
-    return out
+
+    def __init__(self, parts: tuple[F64, F64, F64], out: F64) -> None:
+        n = out.shape[-1]
+        p0, p1, p2 = (np.reshape(m, (-1, n)) for m in parts)
+        self._out2 = out.reshape(-1, n)
+        if not np.shares_memory(self._out2, out):
+            raise ValueError("_YawMix: out must be contiguous")
+        self._rows = np.flatnonzero(np.any(p1 != 0.0, axis=1) | np.any(p2 != 0.0, axis=1))
+        self._parts = tuple(np.ascontiguousarray(m[self._rows]) for m in (p0, p1, p2))
+        self._buf = np.empty_like(self._parts[0])
+        np.copyto(self._out2, p0)
+        self.out = out
+
+    def __call__(self, cy: float, sy: float) -> F64:
+        """``out`` at the yaw angle of cosine ``cy`` and sine ``sy``."""
+        r0, r1, r2 = self._parts
+        b = self._buf
+        np.multiply(r1, cy, out=b)
+        b += r0
+        b += sy * r2
+        self._out2[self._rows] = b
+        return self.out
 
 
 def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
-    """``m @ tr[i]`` for the three parts of ``T(psi) R^-1`` (see :func:`_yaw_mix`)."""
+    """``m @ tr[i]`` for the three parts of ``T(psi) R^-1`` (see :class:`_YawMix`)."""
     return tuple(np.ascontiguousarray(m @ t) for t in tr)  # type: ignore[return-value]
 
 
@@ -851,7 +870,7 @@ class MPCWashout:
             a_k = np.zeros_like(ab)
             a_k[:, 0::6] = ab[:, 1::6]
             a_k[:, 1::6] = -ab[:, 0::6]
-            self._box_t = tuple(np.ascontiguousarray(m @ self._rinv) for m in (a_rest, a_xy, a_k))
+            box_t = tuple(np.ascontiguousarray(m @ self._rinv) for m in (a_rest, a_xy, a_k))
             # T R^-1 = R_rest + cos R_xy + sin R_k for the changing rows (A T R^-1 = A (T R^-1))
             ri = self._rinv
             r_rest = np.where(xy[:, None], 0.0, ri)
@@ -859,16 +878,19 @@ class MPCWashout:
             r_k = np.zeros_like(ri)
             r_k[0::6] = -ri[1::6]
             r_k[1::6] = ri[0::6]
-            self._tr = (r_rest, r_xy, r_k)
-            self._tr_buf = np.empty_like(ri)
+            tr = (r_rest, r_xy, r_k)
+            self._tr_mix = _YawMix(tr, np.empty_like(ri))
             self._a_t = np.zeros_like(self._a_full)
+            self._box_mix = _YawMix(box_t, self._a_t[:m_box])
             self._yaw_cs: tuple[float, float] | None = None  # (cos, sin) of _a_t's box rows
             # the changing rows' constant factors, pre-multiplied the same way
-            self._brk_t = tuple(_yaw_parts(g, self._tr) for g in self._brk[:2])
-            self._brk_buf = tuple(np.empty_like(g) for g in self._brk[:2])
+            self._brk_mix = tuple(
+                _YawMix(_yaw_parts(g, tr), np.empty_like(g)) for g in self._brk[:2]
+            )
             if p.rods is not None:
-                self._rod_t = tuple(_yaw_parts(g, self._tr) for g in (p.rods.p, p.rods.v))
-                self._rod_buf = (np.empty_like(p.rods.p), np.empty_like(p.rods.v))
+                self._rod_mix = tuple(
+                    _YawMix(_yaw_parts(g, tr), np.empty_like(g)) for g in (p.rods.p, p.rods.v)
+                )
         self._a_rot = np.zeros_like(self._a_full)
         # Rough-air weight set: a second controller on the same model and state, whose
         # (always active) cue split also measures the roughness that selects it.
@@ -1218,22 +1240,22 @@ class MPCWashout:
         same_yaw = self._yaw_cs == (cy, sy)  # the box rows and T R^-1 are current
         self._yaw_cs = (cy, sy)
         if not same_yaw:
-            _yaw_mix(self._box_t, cy, sy, a_t[:mb])
-        gp_t = _yaw_mix(self._brk_t[0], cy, sy, self._brk_buf[0])
-        gv_t = _yaw_mix(self._brk_t[1], cy, sy, self._brk_buf[1])
+            self._box_mix(cy, sy)
+        gp_t = self._brk_mix[0](cy, sy)
+        gv_t = self._brk_mix[1](cy, sy)
         np.multiply(self._brk_c[:, None], gv_t, out=a_t[mb:m2])
         a_t[mb:m2] += gp_t
         if self.problem.rods is None:
             return a_t
         jac, brake = self._rod_lin
         m3 = m2 + self._m_rod
-        p_t = _yaw_mix(self._rod_t[0], cy, sy, self._rod_buf[0])
-        v_t = _yaw_mix(self._rod_t[1], cy, sy, self._rod_buf[1])
+        p_t = self._rod_mix[0](cy, sy)
+        v_t = self._rod_mix[1](cy, sy)
         _a, a_vel = RodRows.envelope_matrix(jac, brake, p_t, v_t, out=a_t[m3 - self._m_rod : m3])
         if self._m_lv:
             a_t[m3 : m3 + self._m_lv] = a_vel[: self._m_lv]
         if self._m_la:
-            tr = self._tr_buf if same_yaw else _yaw_mix(self._tr, cy, sy, self._tr_buf)
+            tr = self._tr_mix.out if same_yaw else self._tr_mix(cy, sy)
             n_la, n_u = self._la_pt.size, tr.shape[1]
             m4 = m3 + self._m_lv
             np.matmul(

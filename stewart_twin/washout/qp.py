@@ -294,17 +294,18 @@ class RodRows:
             Pose and rate of each point as linear maps of the decision variables (for example
             :attr:`p` and :attr:`v`, or those maps right-multiplied by a change of variables).
         out : ndarray (6K, n), optional
-            Where to write the rod rows.
+            Where to write the rod rows (C-contiguous).
         """
         k, _, n = p_cols.shape
         a_vel = np.matmul(jac, v_cols).reshape(-1, n)
-        a = np.matmul(jac, p_cols).reshape(-1, n)
+        a = np.empty((6 * k, n)) if out is None else out
+        a3 = a.reshape(k, 6, n)
+        if not np.shares_memory(a3, a):
+            raise ValueError("envelope_matrix: out must be C-contiguous")
+        np.matmul(jac, p_cols, out=a3)
         if brake_s is not None:
             c = np.repeat(np.asarray(brake_s, dtype=float), 6)
-            a = a + c[:, None] * a_vel
-        if out is not None:
-            out[:] = a
-            a = out
+            a += c[:, None] * a_vel
         return a, a_vel
 
 
