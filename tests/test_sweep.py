@@ -525,8 +525,22 @@ def test_sweep_report_peak_share_and_false_cue_quantiles():
     assert fc["n"] == 4 and fc["p50"] == pytest.approx(0.3) and fc["max"] == 0.6
     assert fc["p90"] == pytest.approx(0.4 + 0.7 * 0.2)  # linear between the 3rd and 4th value
     assert j["false_cue_peak"]["classical-tuned"]["surge"]["n"] == 3  # the failed row is out
+    # within the Table 1 threshold: surge 2.0 vs 1.0 is more than 0.17 above; the classical's 2.0
+    # vs 1.0 too, in every channel
+    w = j["peak_share_within_threshold"]
+    assert w["mpc"] == {**mpc, "surge": pytest.approx(2 / 3)} and w["classical"]["all"] == 0.0
+    above = [1.1, 1.1, 1.1, 1.05, 1.05, 1.05]
+    near = [_jolt_row("classical-tuned", "f1", one, 0.1), _jolt_row("mpc", "f1", above, 0.0)]
+    jn = jolt_summary(near, ["classical-tuned", "mpc"])
+    # under the thresholds of surge / sway / heave (0.1 above) and roll / pitch (0.05 above),
+    # not yaw (0.05 above its 0.045)
+    assert jn["peak_share"]["mpc"]["all"] == 0.0
+    wn = jn["peak_share_within_threshold"]["mpc"]
+    assert [wn[c] for c in ("surge", "sway", "heave", "roll", "pitch", "yaw")] == [1, 1, 1, 1, 1, 0]
+    assert j["peak_p50"]["mpc"]["surge"] == pytest.approx(0.75)  # 0.5, 2.0, 1.0, 0.5
     md = "\n".join(jolt_markdown(j))
     assert "| mpc | 3 | 0.67 | 1.00 | 1.00 | 1.00 | 1.00 | 1.00 | 0.67 |" in md
+    assert "| mpc | 0.750 | 0.500 | 0.500 | 0.500 | 0.500 | 0.500 |" in md
     assert "| variant | surge (m/s^2) | sway (m/s^2) | heave (m/s^2) | roll (rad/s) |" in md
     assert "| mpc | 0.300 / 0.540 / 0.600 | 0.000 / 0.000 / 0.000 |" in md
     # without the baseline there is no comparison, and a parametrised baseline is its first

@@ -16,6 +16,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+
+from stewart_twin.perception.vestibular import TABLE1
 
 FIGURES: tuple[str, ...] = ("sweep_scores.png", "sweep_paired.png", "sweep_axes.png")
 PEAK_BASELINE: str = "classical-tuned"
@@ -29,6 +32,10 @@ JOLT_CHANNELS: tuple[tuple[str, str], ...] = (
     ("yaw", "rad/s"),
 )
 """Channels of the results table and their units."""
+PEAK_THRESHOLDS: tuple[float, ...] = tuple(
+    float(v) for v in np.concatenate([TABLE1.f_mps2, TABLE1.omega_rad_s])
+)
+"""Table 1 perception thresholds of :data:`JOLT_CHANNELS` (m/s^2, rad/s)."""
 
 
 def run_files(result: Any) -> dict[str, bytes]:
@@ -96,6 +103,10 @@ def jolt_summary(rows: list[dict[str, str]], labels: list[str]) -> dict[str, Any
         ``peak_share`` (per other variant: ``n`` flights flown by both, and per channel plus
         ``all`` the share of those flights where the variant's ``<channel>_peak_error`` is
         ``<=`` the baseline's on the same flight; ``None`` when ``n`` is 0);
+        ``peak_share_within_threshold`` (the same shares, counting a flight also when the
+        variant's peak exceeds the baseline's by less than the channel's Table 1 perception
+        threshold, :data:`PEAK_THRESHOLDS`: a difference the pilot cannot feel);
+        ``peak_p50`` (per variant and channel: the median ``<channel>_peak_error``);
         ``false_cue_peak`` (per variant and channel: ``n, p50, p90, max`` of
         ``<channel>_false_cue_peak`` over its flights, in the channel's unit).
     """
@@ -107,24 +118,31 @@ def jolt_summary(rows: list[dict[str, str]], labels: list[str]) -> dict[str, Any
 
     base = _baseline_label(labels, ok)
     peak_share: dict[str, Any] = {}
+    within: dict[str, Any] = {}
     if base is not None:
         ref = {r["flight_id"]: peaks(r) for r in ok if r["variant"] == base}
         for lab in labels:
             if lab == base:
                 continue
-            le = []  # per flight flown by both: variant peak <= baseline peak, per channel
+            pairs = []  # per flight flown by both: (variant peaks, baseline peaks)
             for r in ok:
                 if r["variant"] != lab or r["flight_id"] not in ref:
                     continue
                 mine, theirs = peaks(r), ref[r["flight_id"]]
                 if None not in mine and None not in theirs:
-                    le.append([a <= b for a, b in zip(mine, theirs, strict=True)])
-            m = np.array(le, dtype=bool).reshape(-1, len(chans))
-            entry: dict[str, Any] = {"n": len(le)}
-            for k, c in enumerate(chans):
-                entry[c] = float(np.mean(m[:, k])) if le else None
-            entry["all"] = float(np.mean(np.all(m, axis=1))) if le else None
-            peak_share[lab] = entry
+                    pairs.append((mine, theirs))
+            a = np.array([m for m, _ in pairs], dtype=float).reshape(-1, len(chans))
+            b = np.array([t for _, t in pairs], dtype=float).reshape(-1, len(chans))
+            peak_share[lab] = _shares(a <= b, chans)
+            within[lab] = _shares(a <= b + np.array(PEAK_THRESHOLDS), chans)
+    peak_p50: dict[str, Any] = {}
+    for lab in labels:
+        x = np.array([peaks(r) for r in ok if r["variant"] == lab], dtype=float)
+        x = x.reshape(-1, len(chans))
+        peak_p50[lab] = {
+            c: (float(np.nanmedian(x[:, k])) if np.any(np.isfinite(x[:, k])) else None)
+            for k, c in enumerate(chans)
+        }
     false_cue: dict[str, Any] = {}
     for lab in labels:
         per: dict[str, Any] = {}
@@ -138,7 +156,24 @@ def jolt_summary(rows: list[dict[str, str]], labels: list[str]) -> dict[str, Any
             else:
                 per[c] = {"n": 0, "p50": None, "p90": None, "max": None}
         false_cue[lab] = per
-    return {"baseline": base, "peak_share": peak_share, "false_cue_peak": false_cue}
+    return {
+        "baseline": base,
+        "peak_share": peak_share,
+        "peak_share_within_threshold": within,
+        "peak_p50": peak_p50,
+        "false_cue_peak": false_cue,
+    }
+
+
+def _shares(le: NDArray[np.bool_], chans: list[str]) -> dict[str, Any]:
+    """``n`` and the share of rows of ``le`` (flights, channels) that hold, per channel and
+    in all channels at once (``None`` when there are no rows)."""
+    n = le.shape[0]
+    entry: dict[str, Any] = {"n": n}
+    for k, c in enumerate(chans):
+        entry[c] = float(np.mean(le[:, k])) if n else None
+    entry["all"] = float(np.mean(np.all(le, axis=1))) if n else None
+    return entry
 
 
 def jolt_markdown(jolts: dict[str, Any]) -> list[str]:
@@ -161,7 +196,31 @@ def jolt_markdown(jolts: dict[str, Any]) -> list[str]:
         for lab, e in jolts["peak_share"].items():
             cells = " | ".join(_fmt(e[c], 2) for c, _ in JOLT_CHANNELS)
             lines.append(f"| {lab} | {e['n']} | {cells} | {_fmt(e['all'], 2)} |")
+        thr = ", ".join(
+            f"{c} {t:.3g}" for (c, _), t in zip(JOLT_CHANNELS, PEAK_THRESHOLDS, strict=True)
+        )
+        lines += [
+            "",
+            f"The same, counting a flight also when the variant's peak error exceeds `{base}`'s "
+            f"by less than the channel's Table 1 perception threshold ({thr}; m/s^2, rad/s): "
+            "a difference the pilot cannot feel.",
+            "",
+            "| variant | flights | " + " | ".join(c for c, _ in JOLT_CHANNELS) + " | all |",
+            "|---" * (n + 3) + "|",
+        ]
+        for lab, e in jolts["peak_share_within_threshold"].items():
+            cells = " | ".join(_fmt(e[c], 2) for c, _ in JOLT_CHANNELS)
+            lines.append(f"| {lab} | {e['n']} | {cells} | {_fmt(e['all'], 2)} |")
         lines.append("")
+    lines += [
+        "Median peak error per flight (max |perceived simulator - perceived aircraft|).",
+        "",
+        f"| variant | {heads} |",
+        "|---" * (n + 1) + "|",
+    ]
+    for lab, per in jolts["peak_p50"].items():
+        lines.append(f"| {lab} | " + " | ".join(_fmt(per[c], 3) for c, _ in JOLT_CHANNELS) + " |")
+    lines.append("")
     lines += [
         "Largest false cue per flight (wrong-sign perceived cue above threshold, 0 = none): "
         "p50 / p90 / max over the flights.",
