@@ -176,6 +176,20 @@ def _shares(le: NDArray[np.bool_], chans: list[str]) -> dict[str, Any]:
     return entry
 
 
+def _share_table(title: str, shares: dict[str, Any]) -> list[str]:
+    """A paragraph and table of per-channel shares (:func:`_shares` per variant)."""
+    lines = [
+        title,
+        "",
+        "| variant | flights | " + " | ".join(c for c, _ in JOLT_CHANNELS) + " | all |",
+        "|---" * (len(JOLT_CHANNELS) + 3) + "|",
+    ]
+    for lab, e in shares.items():
+        cells = " | ".join(_fmt(e[c], 2) for c, _ in JOLT_CHANNELS)
+        lines.append(f"| {lab} | {e['n']} | {cells} | {_fmt(e['all'], 2)} |")
+    return [*lines, ""]
+
+
 def jolt_markdown(jolts: dict[str, Any]) -> list[str]:
     """Report lines (a section) of :func:`jolt_summary`."""
     heads = " | ".join(f"{c} ({u})" for c, u in JOLT_CHANNELS)
@@ -185,33 +199,21 @@ def jolt_markdown(jolts: dict[str, Any]) -> list[str]:
     if base is None:
         lines += [f"No `{PEAK_BASELINE}` variant in this sweep: no peak-error comparison.", ""]
     elif jolts["peak_share"]:
-        lines += [
-            f"Share of the flights flown by both where the variant's peak error "
-            f"(max |perceived simulator - perceived aircraft|) is <= `{base}`'s, per channel "
-            "and in all six at once.",
-            "",
-            "| variant | flights | " + " | ".join(c for c, _ in JOLT_CHANNELS) + " | all |",
-            "|---" * (n + 3) + "|",
-        ]
-        for lab, e in jolts["peak_share"].items():
-            cells = " | ".join(_fmt(e[c], 2) for c, _ in JOLT_CHANNELS)
-            lines.append(f"| {lab} | {e['n']} | {cells} | {_fmt(e['all'], 2)} |")
         thr = ", ".join(
             f"{c} {t:.3g}" for (c, _), t in zip(JOLT_CHANNELS, PEAK_THRESHOLDS, strict=True)
         )
-        lines += [
-            "",
+        lines += _share_table(
+            f"Share of the flights flown by both where the variant's peak error "
+            f"(max |perceived simulator - perceived aircraft|) is <= `{base}`'s, per channel "
+            "and in all six at once.",
+            jolts["peak_share"],
+        )
+        lines += _share_table(
             f"The same, counting a flight also when the variant's peak error exceeds `{base}`'s "
             f"by less than the channel's Table 1 perception threshold ({thr}; m/s^2, rad/s): "
             "a difference the pilot cannot feel.",
-            "",
-            "| variant | flights | " + " | ".join(c for c, _ in JOLT_CHANNELS) + " | all |",
-            "|---" * (n + 3) + "|",
-        ]
-        for lab, e in jolts["peak_share_within_threshold"].items():
-            cells = " | ".join(_fmt(e[c], 2) for c, _ in JOLT_CHANNELS)
-            lines.append(f"| {lab} | {e['n']} | {cells} | {_fmt(e['all'], 2)} |")
-        lines.append("")
+            jolts["peak_share_within_threshold"],
+        )
     lines += [
         "Median peak error per flight (max |perceived simulator - perceived aircraft|).",
         "",
