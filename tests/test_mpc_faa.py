@@ -45,3 +45,30 @@ def test_mpc_beats_classical_on_faa_scenario(name: str) -> None:
     assert score < 0.93 * classical
     assert mpc.stats.fallbacks["infeasible"] + mpc.stats.fallbacks["failed"] < 0.01 * len(cues)
     assert mpc.stats.max_rod_violation_m == 0.0 and mpc.stats.max_box_violation < 1e-6
+
+
+def test_rod_margin_slack_is_not_bought_with_a_jolt() -> None:
+    """A flight of the bundled test population (A320 bank nose-high) whose hard QP is
+    infeasible for a few steps at the roll-out: the soft re-plan needs about 3 mm of slack in
+    the rod rows' 0.04 m margin. Priced ten times the other rows, that slack was bought with a
+    surge acceleration of +7 then -5.6 m/s^2 (a perceived surge jolt of 6 m/s^2 in the twin);
+    priced like them, the command stays smooth and the slack stays well inside the margin."""
+    import numpy as np
+
+    from stewart_twin.batch.spec import load_spec
+    from stewart_twin.batch.sweep import fly_task
+    from stewart_twin.core.resources import SWEEPS_DIR
+    from stewart_twin.cues.base import CueSample
+
+    plan = load_spec(SWEEPS_DIR / "test.toml")
+    flight = next(f for f in plan.flights if f.flight_id.startswith("88d1c184"))
+    cues = fly_task(flight.scenario)
+    mpc = MPCWashout(dt_s=DT)
+    f, w, t = cues.f_mps2, cues.omega_rad_s, cues.t_s
+    mpc.reset(CueSample(t[0], f[0], w[0]))
+    acc = np.array([mpc.step(CueSample(t[k], f[k], w[k])).acc for k in range(1900)])
+    assert mpc.stats.soft_solves >= 1  # the case is exercised (measured 4)
+    assert mpc.stats.max_slack < 0.01  # measured 2.7 mm
+    # largest change of the commanded acceleration in one 10 ms step: measured 1.6 m/s^2
+    # (12.7 with the tenfold rod price)
+    assert np.abs(np.diff(acc[:, 0])).max() < 4.0

@@ -270,8 +270,11 @@ class MPCParams:
         exact penalty above the rows' multipliers, so the soft plan meets every row it can.
         ``None``: no soft QP, an infeasible step falls back to the shifted plan or the brake.
     soft_rod_factor : float
-        Rod-length rows are priced this many times higher: the rods are the physical end
-        stops, the other rows guard them.
+        Rod-length rows are priced this many times higher, >= 1. Default 1: the rod rows carry
+        ``rod_margin_m`` (0.04 m) inside the end stops, so their slack is margin, not stroke.
+        At 10 a test-population bank upset bought 2.7 mm of rod slack with a surge
+        acceleration of +7 then -5.6 m/s^2 (a 6 m/s^2 perceived surge jolt); at 1 it takes the
+        same slack with the command changing by at most 1.6 m/s^2 per step.
     rough_enter_thr, rough_leave_thr : float
         Gain schedule for rough air. The score divides each channel's RMS error by that
         channel's cue scale, so the weights that serve an upset (sway quiet: any sway error
@@ -332,7 +335,7 @@ class MPCParams:
     max_shift_steps: int = 10
     brake_omega_rad_s: float = 1.5
     soft_price: float | None = 1e5
-    soft_rod_factor: float = 10.0
+    soft_rod_factor: float = 1.0
     rough_enter_thr: float = 3.0
     rough_leave_thr: float = 2.0
     rough_hold_s: float = 2.0
