@@ -241,7 +241,13 @@ def test_one_worker_gives_identical_table(reference, spec_path, tmp_path):
 
 def test_interrupt_and_resume(reference, spec_path, tmp_path):
     out = tmp_path / "resumed"
-    proc = subprocess.Popen(_sweep_cmd(spec_path, out, "--workers", "1"), env=_env())
+    # SIGINT as from a terminal: a shell without job control starts background jobs with SIGINT
+    # ignored, and the child would inherit that (this test then sees the sweep finish, exit 0)
+    proc = subprocess.Popen(
+        _sweep_cmd(spec_path, out, "--workers", "1"),
+        env=_env(),
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         deadline = time.monotonic() + 90
         while _rows_in(out / "results.csv") < 3 and time.monotonic() < deadline:
