@@ -12,8 +12,13 @@ The MuJoCo closed loop numbers are in ``tools/bench_loop_scores.py``.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from stewart_twin.batch.spec import load_spec
+from stewart_twin.batch.sweep import fly_task
+from stewart_twin.core.resources import SWEEPS_DIR
+from stewart_twin.cues.base import CueSample
 from stewart_twin.cues.scenario import FAA_SCENARIOS, resolve_scenario, scenario_cues
 from stewart_twin.perception.scoring import score_perception
 from stewart_twin.perception.vestibular import perceive
@@ -53,13 +58,6 @@ def test_rod_margin_slack_is_not_bought_with_a_jolt() -> None:
     the rod rows' 0.04 m margin. Priced ten times the other rows, that slack was bought with a
     surge acceleration of +7 then -5.6 m/s^2 (a perceived surge jolt of 6 m/s^2 in the twin);
     priced like them, the command stays smooth and the slack stays well inside the margin."""
-    import numpy as np
-
-    from stewart_twin.batch.spec import load_spec
-    from stewart_twin.batch.sweep import fly_task
-    from stewart_twin.core.resources import SWEEPS_DIR
-    from stewart_twin.cues.base import CueSample
-
     plan = load_spec(SWEEPS_DIR / "test.toml")
     flight = next(f for f in plan.flights if f.flight_id.startswith("88d1c184"))
     cues = fly_task(flight.scenario)

@@ -818,6 +818,9 @@ class MPCWashout:
         kb = p.params.n_fine - 1
         self._brk = (p.pred.gam[kb][POS], p.pred.gam[kb][VEL], p.pred.phi[kb][POS],
                      p.pred.phi[kb][VEL], kb)  # fmt: skip
+        # their bounds: the Table 4 box less the plan's box margin
+        self._brk_lo = limits.pos_min + prm.box_margin
+        self._brk_hi = limits.pos_max - prm.box_margin
         m_brk = 6
         self._a_full = np.zeros((m_box + m_brk + m_rod + m_lv + m_la, p.pred.n_u))
         self._m_rod, self._m_lv, self._m_la = m_rod, m_lv, m_la
@@ -1130,9 +1133,8 @@ class MPCWashout:
         mb, m2 = self._m_box, self._m_box + self._m_brk
         self._a_full[mb:m2] = gp + c[:, None] * gv
         off = fp @ x0 + c * (fv @ x0)
-        margin = self.params.box_margin
-        bl_list = [bl_box, self.limits.pos_min + margin - off]
-        bu_list = [bu_box, self.limits.pos_max - margin - off]
+        bl_list = [bl_box, self._brk_lo - off]
+        bu_list = [bu_box, self._brk_hi - off]
         if p.rods is not None:
             self._rod_rows(x0, m2, bl_list, bu_list)
         return np.concatenate(bl_list), np.concatenate(bu_list)
