@@ -89,9 +89,7 @@ def check(rec, layer: SafetyLayer, twin=None) -> None:
         # actuator sits at its limit (saturated: the servo cannot follow its command). Measured
         # under these attacks: never for the classical washout, a few samples in a few MPC
         # runs (e.g. 14 of 2928 in 20 examples); the legs stay inside the rods regardless.
-        fr = twin.force_range_n
-        sat = ((f <= SAT_FRACTION * fr[:, 0]) | (f >= SAT_FRACTION * fr[:, 1])).any(axis=1)
-        assert np.count_nonzero(sat) <= SAT_MAX_SHARE * len(f) + 3
+        assert _saturated(rec, twin) <= SAT_MAX_SHARE * len(f) + 3
 
 
 # ------------------------------------------------------------------------------ cue strategies
@@ -147,6 +145,35 @@ def test_twin_stays_inside_limits_on_adversarial_cues(twin, name, segments):
     layer = SafetyLayer(dt_s=DT)
     rec = fly(expand(segments), WASHOUTS[name](), layer, twin)
     check(rec, layer, twin)
+
+
+# Found by the test above: a sustained sway cue takes the MPC's plan to a sway / heave / roll
+# corner where holding the cab alone takes 10-12 kN per leg; the reversal that follows needed more
+# than the actuators' 30 kN (6 of its 105 samples) until the plan bounded its leg forces.
+CORNER_REVERSAL = [
+    ("step", ([0, 0, 0], [0, 0, 0]), 5),
+    ("step", ([0, -2, 0], [0, 0, 0]), 85),
+    ("step", ([1, 3, 0], [0, 1, 0]), 15),
+]
+
+
+def _saturated(rec, twin) -> int:
+    f, fr = rec["force"], twin.force_range_n
+    return int(
+        np.count_nonzero(
+            ((f <= SAT_FRACTION * fr[:, 0]) | (f >= SAT_FRACTION * fr[:, 1])).any(axis=1)
+        )
+    )
+
+
+def test_mpc_force_rows_keep_the_actuators_off_their_limits_after_a_corner(twin):
+    layer = SafetyLayer(dt_s=DT)
+    rec = fly(expand(CORNER_REVERSAL), mpc_mod.MPCWashout(dt_s=DT), layer, twin)
+    check(rec, layer, twin)
+    assert _saturated(rec, twin) == 0
+    # the cue does reach the limit without the rows
+    free = mpc_mod.MPCWashout(mpc_mod.MPCParams(leg_force_max_n=None), dt_s=DT)
+    assert _saturated(fly(expand(CORNER_REVERSAL), free, layer, twin), twin) > 3
 
 
 @pytest.mark.slow

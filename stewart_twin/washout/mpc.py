@@ -54,6 +54,7 @@ from stewart_twin.perception.vestibular import (
     PerceptionThresholds,
     VestibularModel,
 )
+from stewart_twin.platform.dynamics import PAYLOAD, PayloadParams, leg_force_map
 from stewart_twin.platform.kinematics import (
     GEOMETRY,
     StewartGeometry,
@@ -205,8 +206,16 @@ class MPCParams:
         ~v^2 / l, 0.5 m/s^2 at the speeds seen: without it the safety layer's leg-acceleration
         limit acted on bank upsets). Default 4.5 m/s^2 (the safety layer's 5.0, planned with
         0.995, less linearisation slack).
+    leg_force_max_n : float or None
+        Leg-force rows ``|J^-T (M u + G)| <= leg_force_max_n`` on the same moves as the
+        leg-acceleration rows (:func:`~stewart_twin.platform.dynamics.leg_force_map`: the rigid
+        payload's mass matrix and weight at the pose that starts the move). Near the workspace
+        corners the legs' leverage falls and holding the cab alone takes 10-12 kN per leg, so a
+        leg-acceleration bound no longer keeps the actuators inside their +-30 kN. The servo's
+        overshoot and the legs' own mass add to the planned force, hence the margin. ``None``
+        drops the rows.
     leg_rows_horizon_s : float
-        The leg speed / acceleration rows cover the rod points and moves of the first
+        The leg speed / acceleration / force rows cover the rod points and moves of the first
         ``leg_rows_horizon_s`` of the plan (s). Default 0.5 s: only the first period of a plan
         is executed (re-planned every period) and the stopping envelope already slows legs
         before the end stops, so rows further out would only cost solve time.
@@ -322,6 +331,7 @@ class MPCParams:
     rod_brake_acc_mps2: float | None = 4.0
     leg_vel_max_mps: float | None = 0.95
     leg_acc_max_mps2: float | None = 4.5
+    leg_force_max_n: float | None = 22000.0
     leg_rows_horizon_s: float = 0.5
     yaw_frame: bool = True
     reference: str = "causal"
@@ -394,6 +404,12 @@ class MPCParams:
         for name in ("rod_brake_acc_mps2", "leg_vel_max_mps", "leg_acc_max_mps2"):
             v = getattr(self, name)
             chk(name, v is None or (np.isfinite(v) and 0.0 < v <= 100.0), "None or in (0, 100]")
+        v = self.leg_force_max_n
+        chk(
+            "leg_force_max_n",
+            v is None or (np.isfinite(v) and 0.0 < v <= 1e6),
+            "None or in (0, 1e6]",
+        )
         chk("reference", self.reference in ("causal", "preview"), "'causal' or 'preview'")
         dec = np.broadcast_to(np.asarray(self.causal_decay_s, dtype=float), (6,))
         chk("causal_decay_s", bool(np.all(dec > 0.0)), "6 numbers (or one) > 0, inf = hold")
@@ -753,6 +769,8 @@ class MPCWashout:
         Solver object overriding ``params.solver`` (fault injection, comparisons) for the
         upset weight set; the rough-air set (``params.rough_enter_thr``) has its own
         ``params.solver`` backend (a backend keeps one Hessian's factorisation).
+    payload : PayloadParams, optional
+        Payload mass properties for the leg-force rows (default ``PAYLOAD``).
     """
 
     def __init__(
@@ -764,8 +782,10 @@ class MPCWashout:
         preview: AircraftCues | None = None,
         vestibular: VestibularModel | None = None,
         backend: QPBackend | None = None,
+        payload: PayloadParams | None = None,
     ) -> None:
         self.params = params or MPCParams()
+        self.payload = payload or PAYLOAD
         self.dt_s = float(dt_s)
         self.limits = limits
         self.geometry = geometry or GEOMETRY
@@ -810,6 +830,7 @@ class MPCWashout:
             n_la = int(np.count_nonzero(t_start <= prm.leg_rows_horizon_s + 1e-9))
         m_lv = 6 * self._lv_n if (use_legs and prm.leg_vel_max_mps is not None) else 0
         m_la = 6 * n_la if (use_legs and prm.leg_acc_max_mps2 is not None) else 0
+        m_lf = 6 * n_la if (use_legs and prm.leg_force_max_n is not None) else 0
         # Stopping-envelope rows at the last fine point (where the next problem starts):
         # pos_min <= p + v |v0| / (2 a_max) <= pos_max, the stopping-distance condition
         # p + v|v| / (2 a_max) in range, linearised about the present rate v0. Without
@@ -822,12 +843,13 @@ class MPCWashout:
         self._brk_lo = limits.pos_min + prm.box_margin
         self._brk_hi = limits.pos_max - prm.box_margin
         m_brk = 6
-        self._a_full = np.zeros((m_box + m_brk + m_rod + m_lv + m_la, p.pred.n_u))
-        self._m_rod, self._m_lv, self._m_la = m_rod, m_lv, m_la
-        if m_la:
+        self._a_full = np.zeros((m_box + m_brk + m_rod + m_lv + m_la + m_lf, p.pred.n_u))
+        self._m_rod, self._m_lv, self._m_la, self._m_lf = m_rod, m_lv, m_la, m_lf
+        if m_la or m_lf:
             # Leg-acceleration rows: move j's legs accelerate by J(pose at its start) u_j; the
             # Jacobian is taken at the rod point that starts the move (for the first move, the
-            # first rod point, one period ahead: saves an IK Jacobian per step).
+            # first rod point, one period ahead: saves an IK Jacobian per step). The leg-force
+            # rows use the same points: f_j = J^-T (M u_j + G) there.
             pts = p.rods.points
             self._la_pt = np.array(
                 [0 if i == 0 else int(np.flatnonzero(pts <= i - 1)[-1]) for i in starts[:n_la]]
@@ -841,15 +863,20 @@ class MPCWashout:
             # (row, column) of the diagonal 6 x 6 block of each move in _a_full
             blk = np.arange(n_la)[:, None, None] * 6
             i6 = np.arange(6)
-            self._la_idx = (m_box + m_brk + m_rod + m_lv + blk + i6[:, None], blk + i6)
+            m4 = m_box + m_brk + m_rod + m_lv
+            self._la_idx = (m4 + blk + i6[:, None], blk + i6)
+            self._lf_idx = (m4 + m_la + blk + i6[:, None], blk + i6)
         self._a_full[:m_box] = p.box.a
         self._m_brk = m_brk
         self._m_box = m_box
-        # Soft-QP slack groups: Table 4 box, stopping envelope, rods, leg speed, leg acceleration.
-        sizes = (m_box, m_brk, m_rod, m_lv, m_la)
+        # Soft-QP slack groups: Table 4 box, stopping envelope, rods, leg speed, leg
+        # acceleration, leg force.
+        sizes = (m_box, m_brk, m_rod, m_lv, m_la, m_lf)
         self._soft_groups = np.repeat(np.arange(len(sizes)), sizes)
         price = prm.soft_price or 0.0
-        self._soft_prices = np.array([price, price, price * prm.soft_rod_factor, price, price])
+        self._soft_prices = np.array(
+            [price, price, price * prm.soft_rod_factor, price, price, price]
+        )
         h = p.cost.h if p.jerk_h is None else p.cost.h + p.jerk_h
         self._h = np.ascontiguousarray(0.5 * (h + h.T))
         # Rod rows of the first (realised) point use the exact stroke, no margin: that point's
@@ -903,7 +930,13 @@ class MPCWashout:
         self._rough_lane: MPCWashout | None = None
         if math.isfinite(prm.rough_enter_thr):
             self._rough_lane = MPCWashout(
-                prm.rough_air(), self.dt_s, limits, self.geometry, preview, self.vestibular
+                prm.rough_air(),
+                self.dt_s,
+                limits,
+                self.geometry,
+                preview,
+                self.vestibular,
+                payload=self.payload,
             )
         self.reset(CueSample(0.0, ONE_G_MPS2.copy(), np.zeros(3)))
 
@@ -1223,6 +1256,13 @@ class MPCWashout:
             drift = self._leg_acc_drift(jac, vbar)
             bl_list.append(-amax - drift)
             bu_list.append(amax - drift)
+        if self._m_lf:
+            f_map, f_static = leg_force_map(pbar[self._la_pt], jac[self._la_pt], self.payload)
+            self._lf_map = f_map
+            self._a_full[self._lf_idx] = f_map
+            fmax = prm.leg_force_max_n if not recover else 1e12
+            bl_list.append(-fmax - f_static.ravel())
+            bu_list.append(fmax - f_static.ravel())
 
     def _leg_acc_drift(self, jac: F64, vbar: F64) -> F64:
         """``J_dot v`` (m/s^2) at the leg-acceleration rows' points, ``(6 n_la,)``: the leg
@@ -1259,15 +1299,17 @@ class MPCWashout:
         _a, a_vel = RodRows.envelope_matrix(jac, brake, p_t, v_t, out=a_t[m3 - self._m_rod : m3])
         if self._m_lv:
             a_t[m3 : m3 + self._m_lv] = a_vel[: self._m_lv]
-        if self._m_la:
+        if self._m_la or self._m_lf:
             tr = self._tr_mix.out if same_yaw else self._tr_mix(cy, sy)
             n_la, n_u = self._la_pt.size, tr.shape[1]
+            tr_moves = tr[: 6 * n_la].reshape(n_la, 6, n_u)
             m4 = m3 + self._m_lv
-            np.matmul(
-                jac[self._la_pt],
-                tr[: 6 * n_la].reshape(n_la, 6, n_u),
-                out=a_t[m4:].reshape(n_la, 6, n_u),
-            )
+            if self._m_la:
+                out = a_t[m4 : m4 + self._m_la].reshape(n_la, 6, n_u)
+                np.matmul(jac[self._la_pt], tr_moves, out=out)
+            if self._m_lf:
+                out = a_t[m4 + self._m_la :].reshape(n_la, 6, n_u)
+                np.matmul(self._lf_map, tr_moves, out=out)
         return a_t
 
     def _rotated_rows(self, cy: float, sy: float) -> F64:
