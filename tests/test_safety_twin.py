@@ -87,8 +87,8 @@ def check(rec, layer: SafetyLayer, twin=None) -> None:
         assert np.all(f >= twin.force_range_n[:, 0]) and np.all(f <= twin.force_range_n[:, 1])
         # "within forcerange" is trivially true (MuJoCo clamps), so also bound how often an
         # actuator sits at its limit (saturated: the servo cannot follow its command). Measured
-        # under these attacks: never for the classical washout, a few samples in a few MPC
-        # runs (e.g. 14 of 2928 in 20 examples); the legs stay inside the rods regardless.
+        # on 300 random short attacks each: with its leg-force rows the MPC 0 samples of 37556;
+        # without them 12 samples in 6 attacks, one of them over this bound (a corner, below).
         assert _saturated(rec, twin) <= SAT_MAX_SHARE * len(f) + 3
 
 

@@ -13,7 +13,9 @@ At every control period (100 Hz by default) the controller solves one dense QP:
   penalties (return to neutral, stroke in reserve), optional terminal weights.
 * **Constraints** at the constraint points: Table 4 pose and rate boxes, Table 4 accelerations
   as simple bounds, and the six rod lengths in ``[rod_min + margin, rod_max - margin]``
-  linearised (eq 14) about the previous plan's predicted trajectory, refreshed every step.
+  linearised (eq 14) about the previous plan's predicted trajectory, refreshed every step;
+  over the plan's first half second also the leg speeds, the leg accelerations and the leg
+  forces of a rigid payload (:mod:`~stewart_twin.platform.dynamics`).
 * **Reference**: the aircraft cues are filtered by the same vestibular model (a running,
   causal filter adapted at reset). ``causal`` mode assumes the *present aircraft cue* (specific
   force deviation from 1 g and body rate) is held over the horizon, optionally decaying to 1 g
@@ -1257,12 +1259,14 @@ class MPCWashout:
             bl_list.append(-amax - drift)
             bu_list.append(amax - drift)
         if self._m_lf:
+            # in kN: entries of the order of the other rows' (solver tolerances, slack price)
             f_map, f_static = leg_force_map(pbar[self._la_pt], jac[self._la_pt], self.payload)
-            self._lf_map = f_map
-            self._a_full[self._lf_idx] = f_map
-            fmax = prm.leg_force_max_n if not recover else 1e12
-            bl_list.append(-fmax - f_static.ravel())
-            bu_list.append(fmax - f_static.ravel())
+            self._lf_map = f_map * 1e-3
+            self._a_full[self._lf_idx] = self._lf_map
+            fmax = prm.leg_force_max_n * 1e-3 if not recover else 1e9
+            f0 = f_static.ravel() * 1e-3
+            bl_list.append(-fmax - f0)
+            bu_list.append(fmax - f0)
 
     def _leg_acc_drift(self, jac: F64, vbar: F64) -> F64:
         """``J_dot v`` (m/s^2) at the leg-acceleration rows' points, ``(6 n_la,)``: the leg
