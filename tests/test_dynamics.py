@@ -20,7 +20,7 @@ POSES = np.column_stack(
     [RNG.uniform(-0.3, 0.3, (8, 3)), RNG.uniform(-0.3, 0.3, (8, 2)), RNG.uniform(-0.4, 0.4, 8)]
 )
 # held poses for the twin: neutral, a sway / heave / roll corner (legs near both rod ends,
-# 10-12 kN per leg), pitched and yawed
+# 6-10 kN per leg), pitched and yawed
 HELD = np.array(
     [
         [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -114,6 +114,42 @@ def test_static_forces_match_the_twin_holding_a_pose(twin, k):
     np.testing.assert_allclose(r.leg_lengths_m, lengths, atol=2e-4)
     rel = np.abs(r.actuator_force_n - f_static) / np.abs(f_static).max()
     assert rel.max() < 0.06
+
+
+def test_forces_of_a_moving_payload_match_the_twin(twin):
+    """Six-axis 1 Hz sine with the model's forces fed forward: the twin's actuator forces are the
+    model's (weight plus ``M qdd``) to the legs' own mass and inertia, which the model leaves out;
+    dropping ``M qdd`` misses them by the whole dynamic part (11 kN)."""
+    w = 2 * np.pi
+    amp = np.array([0.1, 0.1, 0.06, 0.06, 0.06, 0.06])
+    phase = np.arange(6) * 0.5
+
+    def traj(t):
+        s = np.sin(w * t + phase)
+        return amp * (s - np.sin(phase)), amp * w * np.cos(w * t + phase), -amp * w * w * s
+
+    def model(t):
+        pose, _, acc = traj(t)
+        lengths, jac = lengths_and_jacobian(pose)
+        f_map, f_static = leg_force_map(pose, jac)
+        return lengths, jac, f_map @ acc + f_static, f_static
+
+    twin.reset()
+    err, dyn, meas = [], [], []
+    for k in range(300):
+        t = twin.read().t_s
+        lengths, jac, f, _ = model(t)
+        twin.set_leg_commands(lengths, jac @ traj(t)[1], force_ff_n=f)
+        r = twin.step(10)
+        _, _, f, f_static = model(r.t_s)
+        if k >= 100:  # after the start-up transient (the sine starts at speed)
+            err.append(r.actuator_force_n - f)
+            dyn.append(f - f_static)
+            meas.append(r.actuator_force_n)
+    err, dyn = np.abs(err).max(), np.abs(dyn).max()
+    assert dyn > 8000.0
+    assert err < 0.15 * dyn
+    assert np.abs(np.array(meas)).max() < 0.999 * PAYLOAD.leg_force_max_n
 
 
 def test_payload_params_reject_bad_values():

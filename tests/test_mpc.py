@@ -135,11 +135,18 @@ def test_rod_rows_match_exact_ik_to_first_order() -> None:
         ("reference", "oracle"),
         ("n_moves", 1),
         ("time_budget_s", 0.0),
+        ("leg_force_max_n", 0.0),
+        ("leg_force_max_n", float("nan")),
     ],
 )
 def test_params_validation_names_the_field(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):
         MPCParams(**{field: value})
+
+
+def test_leg_force_bound_within_the_actuators() -> None:
+    with pytest.raises(ValueError, match="leg_force_max_n"):
+        MPCWashout(MPCParams(leg_force_max_n=31000.0))
 
 
 def test_preview_mode_requires_cues() -> None:

@@ -18,7 +18,8 @@ from hypothesis import strategies as st
 from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.core.limits import TABLE4
 from stewart_twin.cues.base import CueSample
-from stewart_twin.platform.kinematics import GEOMETRY
+from stewart_twin.platform.dynamics import leg_force_map
+from stewart_twin.platform.kinematics import GEOMETRY, lengths_and_jacobian
 from stewart_twin.platform.safety import SafetyLayer, SafetyParams
 from stewart_twin.washout.base import PoseCommand
 from tests.cue_strategies import F_MAX_MPS2, cue_segments
@@ -166,14 +167,35 @@ def _saturated(rec, twin) -> int:
     )
 
 
+def _planned_force_peak(washout) -> float:
+    """Largest leg force (N) of the rigid-payload model over the washout's own commands."""
+    washout.reset(CueSample(0.0, np.array([0.0, 0.0, -G]), np.zeros(3)))
+    peak = 0.0
+    for s in expand(CORNER_REVERSAL):
+        cmd = washout.step(s)
+        f_map, f_static = leg_force_map(cmd.pose, lengths_and_jacobian(cmd.pose)[1])
+        peak = max(peak, float(np.abs(f_map @ cmd.acc + f_static).max()))
+    return peak
+
+
 def test_mpc_force_rows_keep_the_actuators_off_their_limits_after_a_corner(twin):
+    params = mpc_mod.MPCParams()
     layer = SafetyLayer(dt_s=DT)
-    rec = fly(expand(CORNER_REVERSAL), mpc_mod.MPCWashout(dt_s=DT), layer, twin)
+    rec = fly(expand(CORNER_REVERSAL), mpc_mod.MPCWashout(params, dt_s=DT), layer, twin)
     check(rec, layer, twin)
     assert _saturated(rec, twin) == 0
-    # the cue does reach the limit without the rows
-    free = mpc_mod.MPCWashout(mpc_mod.MPCParams(leg_force_max_n=None), dt_s=DT)
-    assert _saturated(fly(expand(CORNER_REVERSAL), free, layer, twin), twin) > 3
+    # the commands keep the rows' bound (to the linearisation about the previous plan)
+    f_max = params.leg_force_max_n
+    assert _planned_force_peak(mpc_mod.MPCWashout(params, dt_s=DT)) <= f_max * (1 + 1e-3)
+    # without the rows the same cue plans past the bound and reaches the actuators' limit
+    free = mpc_mod.MPCParams(leg_force_max_n=None)
+    assert _planned_force_peak(mpc_mod.MPCWashout(free, dt_s=DT)) > f_max * 1.02
+    assert (
+        _saturated(
+            fly(expand(CORNER_REVERSAL), mpc_mod.MPCWashout(free, dt_s=DT), layer, twin), twin
+        )
+        > 3
+    )
 
 
 @pytest.mark.slow

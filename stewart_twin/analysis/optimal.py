@@ -32,7 +32,7 @@ the safety layer assumes every leg can still brake at that rate before the margi
 
 Not carried over: the MPC's yaw-frame inputs (surge and sway felt in the platform's yaw frame;
 here in the fixed frame, the same to first order in yaw, and Table 4 allows 26 deg,
-cos 26 deg = 0.90).
+cos 26 deg = 0.90), and its leg-force rows (without them the bound is looser, still a bound).
 
 Solver
 ------

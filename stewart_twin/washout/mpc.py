@@ -546,7 +546,7 @@ class MPCStats:
         Steps whose hard QP was infeasible and whose plan came from the soft QP
         (:mod:`~stewart_twin.washout.soft_qp`) instead of a fallback.
     max_slack : float
-        Largest slack a soft plan used on any row (the row's unit: m, m/s, m/s^2).
+        Largest slack a soft plan used on any row (the row's unit: m, m/s, m/s^2, kN).
     slack_sum : float
         Sum of all slack used by soft plans.
     rough_steps : int
@@ -788,6 +788,12 @@ class MPCWashout:
     ) -> None:
         self.params = params or MPCParams()
         self.payload = payload or PAYLOAD
+        f_max = self.params.leg_force_max_n
+        if f_max is not None and f_max > self.payload.leg_force_max_n:
+            raise ValueError(
+                f"MPCParams.leg_force_max_n: {f_max} N above the actuators' "
+                f"{self.payload.leg_force_max_n} N (PayloadParams.leg_force_max_n)"
+            )
         self.dt_s = float(dt_s)
         self.limits = limits
         self.geometry = geometry or GEOMETRY
@@ -1230,8 +1236,8 @@ class MPCWashout:
         return brake
 
     def _rod_rows(self, x0: F64, m2: int, bl_list: list[F64], bu_list: list[F64]) -> None:
-        """Rod, leg-speed and leg-acceleration rows of ``_a_full`` from row ``m2`` on; their
-        bounds appended to ``bl_list`` / ``bu_list``."""
+        """Rod, leg-speed, leg-acceleration and leg-force rows of ``_a_full`` from row ``m2`` on;
+        their bounds appended to ``bl_list`` / ``bu_list``."""
         p, prm = self.problem, self.params
         pbar, vbar = self._linearisation(x0)
         m3 = m2 + self._m_rod

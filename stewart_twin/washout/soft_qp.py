@@ -41,7 +41,7 @@ class SoftSolution:
     x : ndarray (n,) or None
         The plan, or None if the solver failed.
     slack : ndarray (n_groups,)
-        Slack used per group (the rows' unit: m, m/s, m/s^2).
+        Slack used per group (the rows' unit: m, m/s, m/s^2, kN).
     status : str
         ``"optimal"`` or the solver's exit flag.
     solve_time_s : float
