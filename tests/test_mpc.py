@@ -377,6 +377,17 @@ def test_forced_failures_keep_loop_running_and_in_limits() -> None:
     assert np.all(np.abs(vels[449]) <= bound + 1e-3), (vels[449], bound)
 
 
+def test_failed_and_infeasible_hard_solves_are_replanned_soft() -> None:
+    """A hard solve the solver gives up on (DAQP cycling on degenerate rows) is re-planned as
+    the soft QP like an infeasible one, not coasted on a shifted plan."""
+    backend = FlakyBackend({50, 51, 52, 53})  # odd calls "failed", even "infeasible"
+    mpc = MPCWashout(MPCParams(rough_enter_thr=math.inf), backend=backend)
+    run(mpc, violent_cue, 100)
+    st = mpc.stats
+    assert st.soft_solves >= 4
+    assert sum(st.fallbacks.values()) == 0
+
+
 def test_overrun_counts_and_falls_back() -> None:
     class Slow(FlakyBackend):
         """Every third solve is late; counts the late ones that would otherwise be accepted."""

@@ -219,16 +219,18 @@ class HorizonProblem:
         return sp.csc_matrix(dyn)
 
     # -- inequality rows ---------------------------------------------------------------------
-    def box_rows(self, points: I64, limits: WorkspaceLimits) -> Rows:
-        """Table 4 pose (6) and rate (6) limits at grid points ``points``."""
+    def box_rows(self, points: I64, limits: WorkspaceLimits, margin: float = 0.0) -> Rows:
+        """Table 4 pose (6) and rate (6) limits at grid points ``points``, each ``margin`` (m,
+        rad, m/s, rad/s) inside its face (a solution resting on a face stays inside it after
+        the solver's tolerance)."""
         pts = np.asarray(points, dtype=np.int64)
         sel = sp.hstack([sp.eye(12), sp.csr_matrix((12, self.nx - 12))])
         pick = sp.csr_matrix(
             (np.ones(pts.size), (np.arange(pts.size), pts)), shape=(pts.size, self.n)
         )
         g = sp.hstack([sp.kron(pick, sel), sp.csr_matrix((12 * pts.size, self.nu * self.n))])
-        lo = np.tile(np.concatenate([limits.pos_min, -limits.vel_max]), pts.size)
-        hi = np.tile(np.concatenate([limits.pos_max, limits.vel_max]), pts.size)
+        lo = np.tile(np.concatenate([limits.pos_min, -limits.vel_max]) + margin, pts.size)
+        hi = np.tile(np.concatenate([limits.pos_max, limits.vel_max]) - margin, pts.size)
         return Rows(sp.csc_matrix(g), lo, hi)
 
     def input_rows(self, limits: WorkspaceLimits) -> Rows:

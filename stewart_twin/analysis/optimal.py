@@ -283,7 +283,7 @@ def _constraint_rows(
     """
     n = prob.n
     pts = np.arange(n)
-    rows = [prob.box_rows(pts, limits), prob.input_rows(limits)]
+    rows = [prob.box_rows(pts, limits, prm.box_margin), prob.input_rows(limits)]
     if not prm.rods:
         return stack_rows(rows)
     xs = np.zeros((n, prob.nx)) if z_prev is None else prob.states(z_prev)

@@ -24,9 +24,10 @@ At every control period (100 Hz by default) the controller solves one dense QP:
   cues given at construction (an upper bound on what a predictor could offer).
 * **Solver**: DAQP's native workspace (set up once, warm-started by its retained active set);
   any backend of :mod:`~stewart_twin.washout.qp` can be injected.
-* **Failure handling**: an infeasible hard QP is re-planned as the soft QP (``soft_price``,
-  :mod:`~stewart_twin.washout.soft_qp`); a failed solve, an exception, or a solve overrunning
-  ``time_budget_s`` falls back to the previous plan shifted in time (if that keeps the next
+* **Failure handling**: a hard QP that is infeasible or that the solver gives up on (DAQP's
+  active set cycling on degenerate rows) is re-planned as the soft QP (``soft_price``,
+  :mod:`~stewart_twin.washout.soft_qp`); a failed soft solve, an exception, or a solve
+  overrunning ``time_budget_s`` falls back to the previous plan shifted in time (if that keeps the next
   state in limits, for at most ``max_shift_steps``), else to a braking input toward neutral.
   Counted in :attr:`MPCWashout.stats`; :meth:`MPCWashout.step` never raises.
 
@@ -543,7 +544,7 @@ class MPCStats:
         its position rows. With the soft QP such a state is re-planned with slack instead
         (dropping the rows let the state run further out: docs/design-notes.md).
     soft_solves : int
-        Steps whose hard QP was infeasible and whose plan came from the soft QP
+        Steps whose hard QP was infeasible (or failed) and whose plan came from the soft QP
         (:mod:`~stewart_twin.washout.soft_qp`) instead of a fallback.
     max_slack : float
         Largest slack a soft plan used on any row (the row's unit: m, m/s, m/s^2, kN).
@@ -1118,8 +1119,9 @@ class MPCWashout:
         st.iterations.append(res.iterations)
         x_qp = res.x
         solve_s = res.solve_time_s
-        if res.status == "infeasible" and self.params.soft_price is not None:
-            # No plan meets every row: plan the least-violating recovery instead of coasting.
+        if res.status != "optimal" and self.params.soft_price is not None:
+            # No plan meets every row (or the active set cycled on a degenerate set of rows):
+            # plan the least-violating recovery instead of coasting.
             a_soft = self._rotated_rows(cy, sy) if yaw else self._a_full
             soft = solve_soft(
                 self._h, f, a_soft, bl, bu, lb, ub, self._soft_groups, self._soft_prices
