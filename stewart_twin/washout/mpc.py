@@ -27,8 +27,9 @@ At every control period (100 Hz by default) the controller solves one dense QP:
 * **Failure handling**: a hard QP that is infeasible or that the solver gives up on (DAQP's
   active set cycling on degenerate rows) is re-planned as the soft QP (``soft_price``,
   :mod:`~stewart_twin.washout.soft_qp`); a failed soft solve, an exception, or a solve
-  overrunning ``time_budget_s`` falls back to the previous plan shifted in time (if that keeps the next
-  state in limits, for at most ``max_shift_steps``), else to a braking input toward neutral.
+  overrunning ``time_budget_s`` falls back to the previous plan shifted in time (if that keeps
+  the next state in limits, for at most ``max_shift_steps``), else to a braking input toward
+  neutral.
   Counted in :attr:`MPCWashout.stats`; :meth:`MPCWashout.step` never raises.
 
 The platform state is the controller's own prediction (open loop on the linear model). A
