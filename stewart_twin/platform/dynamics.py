@@ -69,12 +69,20 @@ def _com_jacobian(euler: F64, height_m: float) -> F64:
     cf, sf = np.cos(euler[..., 0]), np.sin(euler[..., 0])
     ct, st = np.cos(euler[..., 1]), np.sin(euler[..., 1])
     cp, sp = np.cos(euler[..., 2]), np.sin(euler[..., 2])
+    h = -height_m
     d = np.empty(euler.shape[:-1] + (3, 3))
     # columns: d/d roll, d/d pitch, d/d yaw of R e_z = (cp st cf + sp sf, sp st cf - cp sf, ct cf)
-    d[..., :, 0] = np.stack([-cp * st * sf + sp * cf, -sp * st * sf - cp * cf, -ct * sf], -1)
-    d[..., :, 1] = np.stack([cp * ct * cf, sp * ct * cf, -st * cf], -1)
-    d[..., :, 2] = np.stack([-sp * st * cf + cp * sf, cp * st * cf + sp * sf, 0.0 * cf], -1)
-    return -height_m * d
+    st_sf, st_cf = st * sf, st * cf
+    d[..., 0, 0] = h * (sp * cf - cp * st_sf)
+    d[..., 1, 0] = h * (-sp * st_sf - cp * cf)
+    d[..., 2, 0] = -h * ct * sf
+    d[..., 0, 1] = h * cp * ct * cf
+    d[..., 1, 1] = h * sp * ct * cf
+    d[..., 2, 1] = -h * st_cf
+    d[..., 0, 2] = h * (cp * sf - sp * st_cf)
+    d[..., 1, 2] = h * (cp * st_cf + sp * sf)
+    d[..., 2, 2] = 0.0
+    return d
 
 
 def mass_matrix_and_weight(pose: ArrayLike, payload: PayloadParams = PAYLOAD) -> tuple[F64, F64]:
@@ -89,23 +97,28 @@ def mass_matrix_and_weight(pose: ArrayLike, payload: PayloadParams = PAYLOAD) ->
     Returns
     -------
     m_q : ndarray (..., 6, 6)
-        ``m Jr^T Jr + Jw^T I Jw`` (kg, kg m, kg m^2 blocks), ``Jr`` the CoM Jacobian and ``Jw``
-        the Euler-rate to body-rate map.
+        ``m Jr^T Jr + Jw^T I Jw`` (kg, kg m, kg m^2 blocks), ``Jr = [1, D]`` the CoM Jacobian
+        (``D`` its part in the angles) and ``Jw`` the Euler-rate to body-rate map.
     g_q : ndarray (..., 6)
         Generalised weight (N, N m): the generalised force that holds the payload still.
     """
     q = np.asarray(pose, dtype=float)
     e = q[..., 3:]
     m = payload.mass_kg
-    jr = np.zeros(q.shape[:-1] + (3, 6))
-    jr[..., :, :3] = np.eye(3)
-    jr[..., :, 3:] = _com_jacobian(e, payload.com_height_m)
-    jw = np.zeros(q.shape[:-1] + (3, 6))
-    jw[..., :, 3:] = body_rate_matrix(e)
+    d = _com_jacobian(e, payload.com_height_m)
+    d_t = np.swapaxes(d, -1, -2)
+    jw = body_rate_matrix(e)
     inertia = np.asarray(payload.inertia_kgm2)
-    m_q = m * np.swapaxes(jr, -1, -2) @ jr + np.swapaxes(jw, -1, -2) @ (inertia[:, None] * jw)
+    m_q = np.zeros(q.shape[:-1] + (6, 6))
+    for i in range(3):
+        m_q[..., i, i] = m
+    m_q[..., :3, 3:] = m * d
+    m_q[..., 3:, :3] = m * d_t
+    m_q[..., 3:, 3:] = m * (d_t @ d) + np.swapaxes(jw, -1, -2) @ (inertia[:, None] * jw)
     # V = -m g z_com (z down): G = -m g d z_com / dq
-    g_q = -m * GRAVITY_MPS2 * jr[..., 2, :]
+    g_q = np.zeros(q.shape[:-1] + (6,))
+    g_q[..., 2] = -m * GRAVITY_MPS2
+    g_q[..., 3:] = -m * GRAVITY_MPS2 * d[..., 2, :]
     return m_q, g_q
 
 
