@@ -148,9 +148,9 @@ def test_twin_stays_inside_limits_on_adversarial_cues(twin, name, segments):
     check(rec, layer, twin)
 
 
-# Found by the test above: a sustained sway cue takes the MPC's plan to a sway / heave / roll
-# corner where holding the cab alone takes 10-12 kN per leg; the reversal that follows needed more
-# than the actuators' 30 kN (6 of its 105 samples) until the plan bounded its leg forces.
+# A sustained sway cue takes the MPC's plan to a sway / heave / roll corner where holding the cab
+# alone takes 10-12 kN per leg; without the leg-force rows the reversal that follows needs more
+# than the actuators' 30 kN (6 of its 105 samples).
 CORNER_REVERSAL = [
     ("step", ([0, 0, 0], [0, 0, 0]), 5),
     ("step", ([0, -2, 0], [0, 0, 0]), 85),

@@ -4,10 +4,12 @@ What it is
 ----------
 The MPC washout's problem (:mod:`stewart_twin.washout.mpc`) solved once over the *entire*
 scenario with the recorded future of the reference, offline: the lowest value of the MPC's own
-cost this platform can reach for that scenario, under the MPC's own constraints. A causal
-washout can only do as well or worse on that cost (tested in ``tests/test_optimal.py``).
+cost this platform can reach for that scenario, under the MPC's constraints (all but its
+leg-force rows, which could only raise it). A causal washout can only do as well or worse on
+that cost (tested in ``tests/test_optimal.py``).
 
-Same model, same cost, same constraints as the MPC (imported, not copied):
+Same model, same cost and, but for the leg-force rows, the same constraints as the MPC (imported,
+not copied):
 
 * model: :func:`~stewart_twin.washout.platform_model.platform_vestibular_model` (the platform's
   double integrators in series with the vestibular model, tilt through ``B_bar``), ZOH on a

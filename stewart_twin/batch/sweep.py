@@ -29,7 +29,7 @@ per channel (surge, sway, heave, roll, pitch, yaw) ``<channel>_nrmse``, ``<chann
 ``safety_active_fraction`` (share of the washout's steps, park ramp excluded, on which any
 intervention was active; empty without a safety layer), ``actuator_saturation``
 (samples); ``solver_fallbacks``, ``solver_p99_ms``, ``soft_solves`` (steps re-planned by the
-soft QP) and ``max_slack`` (its largest slack, in the slackened row's unit: m, m/s or m/s^2),
+soft QP) and ``max_slack`` (its largest slack, in the slackened row's unit: m, m/s, m/s^2 or kN),
 ``rough_steps`` (MPC steps planned with its rough-air weight set) (empty for washouts without
 a solver, without a soft QP or without a gain schedule); ``wall_s`` (the run's own wall
 time, s).

@@ -4,7 +4,8 @@ The payload (platform and cab) is one rigid body; the legs' own mass, the actuat
 rotor inertia and the velocity-product (Coriolis) terms are left out. In the pose coordinates of
 :mod:`stewart_twin.platform.kinematics` (aircraft axes, z down, Z-Y-X Euler angles), virtual work
 gives ``J^T f = M(q) q_ddot + G(q)`` with ``J = d l / d q`` the pose-rate Jacobian, ``f`` the leg
-forces (positive extending), ``M`` the payload's mass matrix and ``G = dV/dq`` its weight. So
+forces (positive extending), ``M`` the payload's mass matrix and ``G = dV/dq`` the generalised
+force that carries its weight. So
 ``f = J^-T M q_ddot + J^-T G``: affine in the pose acceleration at a given pose, which is what a
 planner needs to keep the actuators inside their force range. :data:`PAYLOAD` matches the
 payload and actuators of ``models/stewart.xml`` (``tests/test_dynamics.py`` checks it against the
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stewart_twin.core.frames import GRAVITY_MPS2, body_rate_matrix
+from stewart_twin.core.frames import GRAVITY_MPS2, body_rate_matrix, euler_to_matrix
 
 F64 = NDArray[np.float64]
 
@@ -64,24 +65,15 @@ PAYLOAD = PayloadParams()
 """The 2000 kg cab of ``models/stewart.xml`` on +-30 kN actuators."""
 
 
-def _com_jacobian(euler: F64, height_m: float) -> F64:
-    """``d r_com / d euler`` (..., 3, 3): the CoM at ``-h R e_z`` (z down) moves with the angles."""
-    cf, sf = np.cos(euler[..., 0]), np.sin(euler[..., 0])
-    ct, st = np.cos(euler[..., 1]), np.sin(euler[..., 1])
-    cp, sp = np.cos(euler[..., 2]), np.sin(euler[..., 2])
-    h = -height_m
-    d = np.empty(euler.shape[:-1] + (3, 3))
-    # columns: d/d roll, d/d pitch, d/d yaw of R e_z = (cp st cf + sp sf, sp st cf - cp sf, ct cf)
-    st_sf, st_cf = st * sf, st * cf
-    d[..., 0, 0] = h * (sp * cf - cp * st_sf)
-    d[..., 1, 0] = h * (-sp * st_sf - cp * cf)
-    d[..., 2, 0] = -h * ct * sf
-    d[..., 0, 1] = h * cp * ct * cf
-    d[..., 1, 1] = h * sp * ct * cf
-    d[..., 2, 1] = -h * st_cf
-    d[..., 0, 2] = h * (cp * sf - sp * st_cf)
-    d[..., 1, 2] = h * (cp * st_cf + sp * sf)
-    d[..., 2, 2] = 0.0
+def _com_jacobian(rot: F64, rate_map: F64, height_m: float) -> F64:
+    """``d r_com / d euler`` (..., 3, 3): the CoM at ``R c`` (``c = -h e_z``, z down) moves with
+    the fixed-axis angular velocity ``R E euler_dot`` as ``omega x R c``, column by column."""
+    w = rot @ rate_map
+    r_c = -height_m * rot[..., :, 2, None]
+    d = np.empty_like(w)
+    d[..., 0, :] = w[..., 1, :] * r_c[..., 2, :] - w[..., 2, :] * r_c[..., 1, :]
+    d[..., 1, :] = w[..., 2, :] * r_c[..., 0, :] - w[..., 0, :] * r_c[..., 2, :]
+    d[..., 2, :] = w[..., 0, :] * r_c[..., 1, :] - w[..., 1, :] * r_c[..., 0, :]
     return d
 
 
@@ -105,9 +97,9 @@ def mass_matrix_and_weight(pose: ArrayLike, payload: PayloadParams = PAYLOAD) ->
     q = np.asarray(pose, dtype=float)
     e = q[..., 3:]
     m = payload.mass_kg
-    d = _com_jacobian(e, payload.com_height_m)
-    d_t = np.swapaxes(d, -1, -2)
     jw = body_rate_matrix(e)
+    d = _com_jacobian(euler_to_matrix(e), jw, payload.com_height_m)
+    d_t = np.swapaxes(d, -1, -2)
     inertia = np.asarray(payload.inertia_kgm2)
     m_q = np.zeros(q.shape[:-1] + (6, 6))
     for i in range(3):

@@ -291,8 +291,8 @@ def report_markdown(summary: Mapping[str, Any]) -> str:
     if soft:
         lines += [
             "",
-            "Soft QP (steps whose hard QP was infeasible and were re-planned with slack; "
-            "largest slack in the row's own unit, m, m/s or m/s^2): "
+            "Soft QP (steps whose hard QP was infeasible or failed and were re-planned with "
+            "slack; largest slack in the row's own unit, m, m/s, m/s^2 or kN): "
             + "; ".join(
                 f"{r['scenario']} / {r['washout']} {r['solver_soft_solves']} soft solves, "
                 f"max slack {_fmt(r.get('solver_max_slack'), '.3g')}"

@@ -216,8 +216,8 @@ class MPCParams:
         payload's mass matrix and weight at the pose that starts the move). Near the workspace
         corners the legs' leverage falls and holding the cab alone takes 10-12 kN per leg, so a
         leg-acceleration bound no longer keeps the actuators inside their +-30 kN. The servo's
-        overshoot and the legs' own mass add to the planned force, hence the margin. ``None``
-        drops the rows.
+        overshoot and the legs' own mass add to the planned force, hence the margin: default
+        22 kN of the actuators' 30 kN. The rows are built in kN. ``None`` drops them.
     leg_rows_horizon_s : float
         The leg speed / acceleration / force rows cover the rod points and moves of the first
         ``leg_rows_horizon_s`` of the plan (s). Default 0.5 s: only the first period of a plan
@@ -278,10 +278,11 @@ class MPCParams:
     brake_omega_rad_s : float
         Natural frequency of the critically damped brake toward neutral (rad/s).
     soft_price : float or None
-        Linear price per unit of constraint violation (per m, m/s, m/s^2 of a row) of the soft
-        QP solved when the hard QP is infeasible (:mod:`~stewart_twin.washout.soft_qp`); an
-        exact penalty above the rows' multipliers, so the soft plan meets every row it can.
-        ``None``: no soft QP, an infeasible step falls back to the shifted plan or the brake.
+        Linear price per unit of constraint violation (per m, m/s, m/s^2 or kN of a row) of
+        the soft QP solved when the hard QP is infeasible or its solve fails
+        (:mod:`~stewart_twin.washout.soft_qp`); an exact penalty above the rows' multipliers,
+        so the soft plan meets every row it can. ``None``: no soft QP, such a step falls back
+        to the shifted plan or the brake.
     soft_rod_factor : float
         Rod-length rows are priced this many times higher, >= 1. Default 1: the rod rows carry
         ``rod_margin_m`` (0.04 m) inside the end stops, so their slack is margin, not stroke.

@@ -1,9 +1,10 @@
 """The MPC's QP with its state constraints made soft: always feasible, exact where it can be.
 
 When the hard QP of a step has no solution (a violent cue, a state left by the safety layer or a
-fault), the controller does not coast on an old plan: it solves the same problem with every
-general row ``bl <= A u <= bu`` relaxed by the slack ``s_g >= 0`` of its group ``g`` (Table 4
-box, stopping envelope, rods, leg speed, leg acceleration), priced linearly::
+fault), or the solver gives up on it, the controller does not coast on an old plan: it solves the
+same problem with every general row ``bl <= A u <= bu`` relaxed by the slack ``s_g >= 0`` of its
+group ``g`` (Table 4 box, stopping envelope, rods, leg speed, leg acceleration, leg force),
+priced linearly::
 
     minimise  1/2 u'Hu + f'u + sum_g w_g s_g + 1/2 eps |s|^2
     s.t.      bl_i - s_g(i) <= a_i u <= bu_i + s_g(i),   s >= 0,   lb <= u <= ub (hard)
