@@ -220,18 +220,16 @@ class HorizonProblem:
 
     # -- inequality rows ---------------------------------------------------------------------
     def box_rows(self, points: I64, limits: WorkspaceLimits, margin: float = 0.0) -> Rows:
-        """Table 4 pose (6) and rate (6) limits at grid points ``points``, each ``margin`` (m,
-        rad, m/s, rad/s) inside its face (a solution resting on a face stays inside it after
-        the solver's tolerance)."""
+        """Table 4 pose (6) and rate (6) limits at grid points ``points``, each ``margin``
+        inside its face (:meth:`~stewart_twin.core.limits.WorkspaceLimits.pose_rate_bounds`)."""
         pts = np.asarray(points, dtype=np.int64)
         sel = sp.hstack([sp.eye(12), sp.csr_matrix((12, self.nx - 12))])
         pick = sp.csr_matrix(
             (np.ones(pts.size), (np.arange(pts.size), pts)), shape=(pts.size, self.n)
         )
         g = sp.hstack([sp.kron(pick, sel), sp.csr_matrix((12 * pts.size, self.nu * self.n))])
-        lo = np.tile(np.concatenate([limits.pos_min, -limits.vel_max]) + margin, pts.size)
-        hi = np.tile(np.concatenate([limits.pos_max, limits.vel_max]) - margin, pts.size)
-        return Rows(sp.csc_matrix(g), lo, hi)
+        lo, hi = limits.pose_rate_bounds(margin)
+        return Rows(sp.csc_matrix(g), np.tile(lo, pts.size), np.tile(hi, pts.size))
 
     def input_rows(self, limits: WorkspaceLimits) -> Rows:
         """Table 4 accelerations on every input."""

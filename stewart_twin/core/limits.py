@@ -63,6 +63,14 @@ class WorkspaceLimits:
         if not np.all(self.vel_max > 0.0) or not np.all(self.acc_max > 0.0):
             raise ValueError("WorkspaceLimits: vel_max and acc_max must be > 0")
 
+    def pose_rate_bounds(self, margin: float = 0.0) -> tuple[NDArray[np.float64], ...]:
+        """Lower and upper bounds (12,) of ``[pose, pose rate]`` (m, rad, m/s, rad/s), each
+        ``margin`` inside its face (so a plan resting on a face stays inside it after a solver's
+        tolerance)."""
+        lo = np.concatenate([self.pos_min, -self.vel_max]) + margin
+        hi = np.concatenate([self.pos_max, self.vel_max]) - margin
+        return lo, hi
+
 
 TABLE4 = WorkspaceLimits()
 """The seed paper's Table 4."""

@@ -182,8 +182,7 @@ def box_rows(
     pts = np.asarray(points, dtype=np.int64)
     a = np.concatenate([np.vstack([pred.gam[k][POS], pred.gam[k][VEL]]) for k in pts])
     ax = np.concatenate([np.vstack([pred.phi[k][POS], pred.phi[k][VEL]]) for k in pts])
-    lo1 = np.concatenate([limits.pos_min, -limits.vel_max]) + margin
-    hi1 = np.concatenate([limits.pos_max, limits.vel_max]) - margin
+    lo1, hi1 = limits.pose_rate_bounds(margin)
     return BoxRows(pts, a, ax, np.tile(lo1, pts.size), np.tile(hi1, pts.size))
 
 
