@@ -1251,7 +1251,9 @@ class MPCWashout:
         brake = None
         if prm.rod_brake_acc_mps2 is not None and not recover:
             brake = self._brake_seconds(jac, vbar)
-        self._rod_lin = (jac, brake)
+        # the leg-acceleration / leg-force points' Jacobians, gathered once for both row groups
+        jac_la = jac[self._la_pt] if (self._m_la or self._m_lf) else None
+        self._rod_lin = (jac, brake, jac_la)
         a_rod, lo_rod, hi_rod, a_vel, off_vel = p.rods.envelope_rows(
             x0, pbar, brake, out=self._a_full[m2:m3], jac=jac, lbar=lbar
         )
@@ -1263,14 +1265,14 @@ class MPCWashout:
             bl_list.append(-vmax - off_vel[: self._m_lv])
             bu_list.append(vmax - off_vel[: self._m_lv])
         if self._m_la:
-            self._a_full[self._la_idx] = jac[self._la_pt]
+            self._a_full[self._la_idx] = jac_la
             amax = np.full(self._m_la, prm.leg_acc_max_mps2 if not recover else 1e9)
             drift = self._leg_acc_drift(jac, vbar)
             bl_list.append(-amax - drift)
             bu_list.append(amax - drift)
         if self._m_lf:
             # in kN: entries of the order of the other rows' (solver tolerances, slack price)
-            f_map, f_static = leg_force_map(pbar[self._la_pt], jac[self._la_pt], self.payload)
+            f_map, f_static = leg_force_map(pbar[self._la_pt], jac_la, self.payload)
             self._lf_map = f_map * 1e-3
             self._a_full[self._lf_idx] = self._lf_map
             fmax = prm.leg_force_max_n * 1e-3 if not recover else 1e9
@@ -1306,7 +1308,7 @@ class MPCWashout:
         a_t[mb:m2] += gp_t
         if self.problem.rods is None:
             return a_t
-        jac, brake = self._rod_lin
+        jac, brake, jac_la = self._rod_lin
         m3 = m2 + self._m_rod
         p_t = self._rod_mix[0](cy, sy)
         v_t = self._rod_mix[1](cy, sy)
@@ -1320,7 +1322,7 @@ class MPCWashout:
             m4 = m3 + self._m_lv
             if self._m_la:
                 out = a_t[m4 : m4 + self._m_la].reshape(n_la, 6, n_u)
-                np.matmul(jac[self._la_pt], tr_moves, out=out)
+                np.matmul(jac_la, tr_moves, out=out)
             if self._m_lf:
                 out = a_t[m4 + self._m_la :].reshape(n_la, 6, n_u)
                 np.matmul(self._lf_map, tr_moves, out=out)
