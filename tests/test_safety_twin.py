@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.core.limits import TABLE4
 from stewart_twin.cues.base import CueSample
+from stewart_twin.loop import SATURATION_FRACTION
 from stewart_twin.platform.dynamics import leg_force_map
 from stewart_twin.platform.kinematics import GEOMETRY, lengths_and_jacobian
 from stewart_twin.platform.safety import SafetyLayer, SafetyParams
@@ -31,7 +32,7 @@ mpc_mod = pytest.importorskip("stewart_twin.washout.mpc")
 DT = 0.01
 G = GRAVITY_MPS2
 F_MAX = F_MAX_MPS2
-SAT_FRACTION = 0.999  # as stewart_twin.loop.SATURATION_FRACTION
+SAT_FRACTION = SATURATION_FRACTION  # what metrics.json counts as saturated
 SAT_MAX_SHARE = 0.02  # tolerated share of saturated samples under attack
 WASHOUTS = {
     "classical": lambda: classical_mod.ClassicalWashout(dt_s=DT),
