@@ -30,6 +30,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from mujoco import rollout
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.constants import HEAD_OFFSET_AIRCRAFT_M
@@ -89,6 +90,141 @@ class TwinReading:
     head_omega_rad_s: F64
     actuator_force_n: F64
     constraint_violation_m: float
+
+
+@njit(cache=True)
+def _fill_table(
+    basis: F64,
+    p: F64,
+    v: F64,
+    acc: F64,
+    jerk: F64,
+    e_pos: F64,
+    e_vel: F64,
+    with_acc: bool,
+    with_jerk: bool,
+    blend: bool,
+    tp: F64,
+    tv: F64,
+) -> bool:
+    """Set-point table after a command: position ``tp`` and velocity ``tv`` (n_tab, 6).
+
+    ``p + v tau [+ a tau^2 / 2 [+ j tau^3 / 6]] [+ h_e e_pos + h_v e_vel]`` and its
+    derivative, with ``basis`` rows ``tau, tau^2 / 2, tau^3 / 6, h_e, h_v, dh_e, dh_v``; the
+    sums in this order, term by term. Returns whether the table is not constant.
+    """
+    moving = False
+    for i in range(6):
+        moving = moving or v[i] != 0.0 or (blend and (e_pos[i] != 0.0 or e_vel[i] != 0.0))
+    for k in range(tp.shape[0]):
+        tau, half_tau2, sixth_tau3 = basis[0, k], basis[1, k], basis[2, k]
+        h_e, h_v, dh_e, dh_v = basis[3, k], basis[4, k], basis[5, k], basis[6, k]
+        for i in range(6):
+            x = tau * v[i] + p[i]
+            xd = v[i]
+            if with_acc:
+                x += half_tau2 * acc[i]
+                xd += tau * acc[i]
+                if with_jerk:
+                    x += sixth_tau3 * jerk[i]
+                    xd += half_tau2 * jerk[i]
+            if blend:
+                x += h_e * e_pos[i] + h_v * e_vel[i]
+                xd += dh_e * e_pos[i] + dh_v * e_vel[i]
+            tp[k, i] = x
+            tv[k, i] = xd
+    return moving
+
+
+@njit(cache=True)
+def _check_command(pos: F64, vel: F64, lo: float, hi: float, vmax: float) -> int:
+    """0 if the command is valid, else the first failed check (see ``_raise_bad_command``)."""
+    for i in range(N_LEGS):
+        if not math.isfinite(pos[i]):
+            return 1
+    for i in range(N_LEGS):
+        if pos[i] < lo or pos[i] > hi:
+            return 2
+    for i in range(N_LEGS):
+        if not math.isfinite(vel[i]):
+            return 3
+    for i in range(N_LEGS):
+        if abs(vel[i]) > vmax + 1e-9:
+            return 4
+    return 0
+
+
+@njit(cache=True)
+def _command(
+    pos: F64,
+    vel: F64,
+    has_vel: bool,
+    span: float,
+    has_prev_acc: bool,
+    blend: bool,
+    lo: F64,
+    hi: F64,
+    ctrl_pos: F64,
+    ctrl_vel: F64,
+    p: F64,
+    v: F64,
+    prev_acc: F64,
+    basis: F64,
+    tp: F64,
+    tv: F64,
+) -> int:
+    """Take a command: the hand-over errors from the set-points in force (``ctrl_pos``,
+    ``ctrl_vel``), the held command ``p`` (clipped to ``lo``/``hi``) and ``v``, the leg
+    acceleration and jerk from the previous velocity command ``span`` s ago (0: none), and
+    the set-point table (:func:`_fill_table`). Returns bit 0: the table moves, bit 1:
+    ``prev_acc`` holds a backward difference."""
+    e_pos = np.empty(N_LEGS)
+    e_vel = np.empty(N_LEGS)
+    acc = np.zeros(N_LEGS)
+    jerk = np.zeros(N_LEGS)
+    with_acc = has_vel and span > 0.0
+    with_jerk = with_acc and has_prev_acc
+    half_span = 0.5 * span
+    for i in range(N_LEGS):
+        e_pos[i] = ctrl_pos[i] - pos[i]
+        p[i] = min(max(pos[i], lo[i]), hi[i])
+        if has_vel:
+            if with_acc:
+                a_bd = (vel[i] - v[i]) / span
+                if with_jerk:
+                    jerk[i] = (a_bd - prev_acc[i]) / span
+                    acc[i] = a_bd + half_span * jerk[i]
+                else:
+                    acc[i] = a_bd
+                prev_acc[i] = a_bd
+            v[i] = vel[i]
+        else:
+            v[i] = 0.0
+        e_vel[i] = ctrl_vel[i] - v[i]
+    moving = _fill_table(
+        basis, p, v, acc, jerk, e_pos, e_vel, with_acc and blend, with_jerk and blend, blend, tp, tv
+    )
+    return int(moving) | (2 if with_acc else 0)
+
+
+@njit(cache=True)
+def _all_finite(x: F64) -> bool:
+    """Whether every entry of the 1-D array ``x`` is finite."""
+    for v in x:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _largest_gap(site_xpos: F64, tips: NDArray[np.int64], qsites: NDArray[np.int64]) -> float:
+    """Largest distance (m) between paired sites ``tips[i]`` and ``qsites[i]``."""
+    worst = 0.0
+    for i in range(tips.size):
+        a, b = site_xpos[tips[i]], site_xpos[qsites[i]]
+        g0, g1, g2 = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+        worst = max(worst, g0 * g0 + g1 * g1 + g2 * g2)
+    return math.sqrt(worst)
 
 
 class StewartTwin:
@@ -208,7 +344,9 @@ class StewartTwin:
         self._half_tau2 = 0.5 * self._tau**2
         self._sixth_tau3 = self._tau**3 / 6.0
         self._prev_vel_t: float | None = None
-        self._prev_acc: F64 | None = None
+        self._prev_acc = np.zeros(N_LEGS)  # the last backward-difference leg acceleration
+        self._has_prev_acc = False
+        self._zero6 = np.zeros(N_LEGS)
         if self._n_blend > 1:
             sb = np.minimum(k / self._n_blend, 1.0)
             tb = self._n_blend * self.dt_s
@@ -218,6 +356,18 @@ class StewartTwin:
             self._dh_v = 3 * sb**2 - 4 * sb + 1
         else:
             self._h_e = self._h_v = self._dh_e = self._dh_v = np.zeros(n_tab)
+        # rows: tau, tau^2 / 2, tau^3 / 6 and the hand-over's Hermite weights (see _fill_table)
+        self._basis = np.stack(
+            [
+                self._tau,
+                self._half_tau2,
+                self._sixth_tau3,
+                self._h_e,
+                self._h_v,
+                self._dh_e,
+                self._dh_v,
+            ]
+        )
         # The control schedule: one full ``data.ctrl`` row per substep after a command (position
         # and velocity setpoints from the hand-over/extrapolation table, the force feed-forward
         # as in force), handed to MuJoCo's rollout so the substeps run without Python.
@@ -239,6 +389,8 @@ class StewartTwin:
         self._rollout_out: dict[int, tuple[F64, F64]] = {}
         self._platform_xpos = self.data.xpos[self._platform]
         self._platform_xmat = self.data.xmat[self._platform]
+        self._warning_counts = self.data.warning.number  # views into the data, made once
+        self._qpos = self.data.qpos
         self._lo = self.leg_range_m[:, 0].copy()
         self._hi = self.leg_range_m[:, 1].copy()
         self._warn_total = 0
@@ -258,7 +410,7 @@ class StewartTwin:
         self._k = 0
         self._moving = False
         self._prev_vel_t = None
-        self._prev_acc = None
+        self._has_prev_acc = False
         mujoco.mj_forward(m, d)
         self._warn_total = self._warnings()
         return self.read()
@@ -282,28 +434,16 @@ class StewartTwin:
         pos = np.asarray(lengths_m, dtype=float)
         if pos.shape != (N_LEGS,):
             raise ValueError(f"set_leg_commands: lengths_m must be 6 finite numbers, got {pos!r}")
-        lo, hi = pos.min(), pos.max()
-        if not (np.isfinite(lo) and np.isfinite(hi)):
-            raise ValueError(f"set_leg_commands: lengths_m must be 6 finite numbers, got {pos!r}")
-        if lo < self._lo[0] - 1e-9 or hi > self._hi[0] + 1e-9:
-            raise ValueError(
-                f"set_leg_commands: lengths_m {np.array2string(pos, precision=4)} outside the "
-                f"stroke [{self._lo[0]}, {self._hi[0]}] m"
-            )
-        if vel_mps is None:
-            vel = None
+        vel = None if vel_mps is None else np.asarray(vel_mps, dtype=float)
+        if vel is not None and vel.shape != (N_LEGS,):
+            raise ValueError(f"set_leg_commands: vel_mps must be 6 finite numbers, got {vel!r}")
+        has_vel = vel is not None
+        if has_vel:
+            code = _check_command(pos, vel, self._lo[0] - 1e-9, self._hi[0] + 1e-9, self._slew)
         else:
-            vel = np.asarray(vel_mps, dtype=float)
-            if vel.shape != (N_LEGS,):
-                raise ValueError(f"set_leg_commands: vel_mps must be 6 finite numbers, got {vel!r}")
-            vmax = np.abs(vel).max()
-            if not np.isfinite(vmax):
-                raise ValueError(f"set_leg_commands: vel_mps must be 6 finite numbers, got {vel!r}")
-            if vmax > self._slew + 1e-9:
-                raise ValueError(
-                    f"set_leg_commands: vel_mps {np.array2string(vel, precision=3)} beyond the "
-                    f"slew limit +-{self.slew_limit_mps[0]} m/s"
-                )
+            code = _check_command(pos, self._zero6, self._lo[0] - 1e-9, self._hi[0] + 1e-9, 1.0)
+        if code:
+            self._raise_bad_command(code, pos, vel)
         d = self.data
         if force_ff_n is not None:
             ff = np.asarray(force_ff_n, dtype=float)
@@ -314,53 +454,54 @@ class StewartTwin:
                 raise ValueError(f"set_leg_commands: force_ff_n outside {fr[0]} N: {ff!r}")
             d.ctrl[self._ctrl_ff] = ff
             self._sched[:, self._ctrl_ff] = ff
-        # Setpoints in force now (hand-over start), then the new command.
-        e_pos = self._ctrl_pos_view - pos
-        e_vel = self._ctrl_vel_view.copy()
-        p, v = self._cmd_pos, self._cmd_vel
-        np.clip(pos, self._lo, self._hi, out=p)
+        # Leg acceleration estimated from consecutive velocity commands, so that the
+        # extrapolation between commands is second order (error ~ jerk T^3, not a T^2 / 2).
+        # The backward difference is the acceleration half an interval ago; a jerk estimate
+        # from the previous one brings it to now and continues it (third-order hold).
         t_now = d.time
-        acc = jerk = None
-        if vel is None:
-            v[:] = 0.0
-            self._prev_vel_t = None
-            self._prev_acc = None
-        else:
-            # Leg acceleration estimated from consecutive velocity commands, so that the
-            # extrapolation between commands is second order (error ~ jerk T^3, not a T^2 / 2).
-            # The backward difference is the acceleration half an interval ago; a jerk estimate
-            # from the previous one brings it to now and continues it (third-order hold).
-            if self._prev_vel_t is not None and t_now - self._prev_vel_t > 0.5 * self.dt_s:
-                span = t_now - self._prev_vel_t
-                a_bd = (vel - v) / span
-                if self._prev_acc is not None:
-                    jerk = (a_bd - self._prev_acc) / span
-                    acc = a_bd + 0.5 * span * jerk
-                else:
-                    acc = a_bd
-                self._prev_acc = a_bd
-            else:
-                self._prev_acc = None
-            v[:] = vel
-            e_vel -= v
-            self._prev_vel_t = t_now
-        tp, tv = self._tab_pos, self._tab_vel
-        np.multiply(self._tau[:, None], v, out=tp)
-        tp += p
-        tv[:] = v
-        if acc is not None and self._n_blend > 1:
-            tp += self._half_tau2[:, None] * acc
-            tv += self._tau[:, None] * acc
-            if jerk is not None:
-                tp += self._sixth_tau3[:, None] * jerk
-                tv += self._half_tau2[:, None] * jerk
-        if self._n_blend > 1:
-            tp += self._h_e[:, None] * e_pos + self._h_v[:, None] * e_vel
-            tv += self._dh_e[:, None] * e_pos + self._dh_v[:, None] * e_vel
-        self._moving = bool(np.any(v) or (self._n_blend > 1 and (np.any(e_pos) or np.any(e_vel))))
+        span = 0.0
+        if has_vel and self._prev_vel_t is not None and t_now - self._prev_vel_t > 0.5 * self.dt_s:
+            span = t_now - self._prev_vel_t
+        flags = _command(
+            pos,
+            vel if has_vel else self._zero6,
+            has_vel,
+            span,
+            self._has_prev_acc,
+            self._n_blend > 1,
+            self._lo,
+            self._hi,
+            self._ctrl_pos_view,
+            self._ctrl_vel_view,
+            self._cmd_pos,
+            self._cmd_vel,
+            self._prev_acc,
+            self._basis,
+            self._tab_pos,
+            self._tab_vel,
+        )
+        self._moving = bool(flags & 1)
+        self._has_prev_acc = bool(flags & 2)
+        self._prev_vel_t = t_now if has_vel else None
         self._k = 0
-        self._ctrl_pos_view[:] = tp[0]
-        self._ctrl_vel_view[:] = tv[0]
+        self._ctrl_pos_view[:] = self._tab_pos[0]
+        self._ctrl_vel_view[:] = self._tab_vel[0]
+
+    def _raise_bad_command(self, code: int, pos: F64, vel: F64 | None) -> None:
+        """The one-line error of a :func:`_check_command` failure."""
+        if code == 1:
+            raise ValueError(f"set_leg_commands: lengths_m must be 6 finite numbers, got {pos!r}")
+        if code == 2:
+            raise ValueError(
+                f"set_leg_commands: lengths_m {np.array2string(pos, precision=4)} outside the "
+                f"stroke [{self._lo[0]}, {self._hi[0]}] m"
+            )
+        if code == 3:
+            raise ValueError(f"set_leg_commands: vel_mps must be 6 finite numbers, got {vel!r}")
+        raise ValueError(
+            f"set_leg_commands: vel_mps {np.array2string(vel, precision=3)} beyond the "
+            f"slew limit +-{self.slew_limit_mps[0]} m/s"
+        )
 
     def step(self, n_steps: int = 1) -> TwinReading:
         """Advance ``n_steps`` physics steps and return the reading at the new time.
@@ -403,7 +544,7 @@ class StewartTwin:
             counts = d.warning.number
             names = [mujoco.mjtWarning(i).name for i in range(len(counts)) if counts[i]]
             raise SimulationError(f"MuJoCo warning(s) at t = {d.time:.4f} s: {', '.join(names)}")
-        if not np.all(np.isfinite(d.qpos)):
+        if not _all_finite(self._qpos):
             raise SimulationError(f"non-finite state at t = {d.time:.4f} s")
         self._warn_total = total
         mujoco.mj_forward(m, d)
@@ -425,8 +566,6 @@ class StewartTwin:
         pose[2] = self._neutral_z - x[2]
         pose[3:] = matrix_to_euler(self._flip_outer * self._platform_xmat.reshape(3, 3))
         sd = d.sensordata
-        sx = d.site_xpos
-        gap = sx[self._tips] - sx[self._qsites]
         return TwinReading(
             t_s=float(d.time),
             leg_lengths_m=d.qpos[self._qadr],
@@ -435,7 +574,7 @@ class StewartTwin:
             head_f_mps2=sd[self._accel] * self._flip_diag,
             head_omega_rad_s=sd[self._gyro] * self._flip_diag,
             actuator_force_n=d.actuator_force[self._act_ids],
-            constraint_violation_m=math.sqrt(float(np.max(np.einsum("ij,ij->i", gap, gap)))),
+            constraint_violation_m=_largest_gap(d.site_xpos, self._tips, self._qsites),
         )
 
     def _schedule(self, k0: int, k1: int) -> F64:
@@ -478,4 +617,4 @@ class StewartTwin:
         )
 
     def _warnings(self) -> int:
-        return int(self.data.warning.number.sum())
+        return int(self._warning_counts.sum())
