@@ -23,6 +23,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.constants import GRAVITY_MPS2  # re-exported: defined in core.constants
@@ -83,11 +84,13 @@ def matrix_from_trig(trig: tuple[Any, ...], batch_shape: tuple[int, ...]) -> NDA
     return np.stack(euler_matrix_entries(*trig), axis=-1).reshape(batch_shape + (3, 3))
 
 
+@register_jitable
 def euler_matrix_entries(cf: Any, sf: Any, ct: Any, st: Any, cp: Any, sp: Any) -> tuple[Any, ...]:
     """The nine entries of T_L (eq 1), row-major, from the cosines and sines of the angles.
 
-    The one formula of the rotation: works on floats (a single pose, fast) and on arrays
-    (batches) with the same operations in the same order, so both give identical bits.
+    The one formula of the rotation: works on floats (a single pose, fast), on arrays
+    (batches) and inside compiled kernels (it is jitable) with the same operations in the same
+    order.
     """
     return (
         ct * cp,

@@ -14,12 +14,14 @@ model and the twin's measured forces).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from stewart_twin.core.frames import GRAVITY_MPS2, body_rate_matrix, euler_to_matrix
+from stewart_twin.core.frames import GRAVITY_MPS2, euler_matrix_entries
 
 F64 = NDArray[np.float64]
 
@@ -65,16 +67,79 @@ PAYLOAD = PayloadParams()
 """The 2000 kg cab of ``models/stewart.xml`` on +-30 kN actuators."""
 
 
-def _com_jacobian(rot: F64, rate_map: F64, height_m: float) -> F64:
-    """``d r_com / d euler`` (..., 3, 3): the CoM at ``R c`` (``c = -h e_z``, z down) moves with
-    the fixed-axis angular velocity ``R E euler_dot`` as ``omega x R c``, column by column."""
-    w = rot @ rate_map
-    r_c = -height_m * rot[..., :, 2, None]
-    d = np.empty_like(w)
-    d[..., 0, :] = w[..., 1, :] * r_c[..., 2, :] - w[..., 2, :] * r_c[..., 1, :]
-    d[..., 1, :] = w[..., 2, :] * r_c[..., 0, :] - w[..., 0, :] * r_c[..., 2, :]
-    d[..., 2, :] = w[..., 0, :] * r_c[..., 1, :] - w[..., 1, :] * r_c[..., 0, :]
-    return d
+@njit(cache=True)
+def _mass_and_weight(poses: F64, m: float, h: float, inertia: F64, g: float) -> tuple[F64, F64]:
+    """:func:`mass_matrix_and_weight` of poses (K, 6), compiled.
+
+    Per pose: ``R = T_L``, ``Jw`` the Euler-rate to body-rate map, ``D = d r_com / d euler``
+    whose column j is ``w_j x R c`` (``c = -h e_z``, z down; ``w = R Jw`` the fixed-axis
+    angular velocity per unit Euler rate), then ``M = [[m 1, m D], [m D^T, m D^T D +
+    Jw^T I Jw]]`` and ``G = (0, 0, -m g, -m g D[2, :])``.
+    """
+    k_n = poses.shape[0]
+    m_q = np.zeros((k_n, 6, 6))
+    g_q = np.zeros((k_n, 6))
+    rot = np.empty((3, 3))
+    jw = np.zeros((3, 3))
+    d = np.empty((3, 3))
+    for k in range(k_n):
+        phi, th, psi = poses[k, 3], poses[k, 4], poses[k, 5]
+        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
+        e = euler_matrix_entries(cf, sf, ct, st, math.cos(psi), math.sin(psi))
+        for i in range(3):
+            for j in range(3):
+                rot[i, j] = e[3 * i + j]
+        jw[0, 0], jw[0, 2] = 1.0, -st
+        jw[1, 1], jw[1, 2] = cf, sf * ct
+        jw[2, 1], jw[2, 2] = -sf, cf * ct
+        w = rot @ jw
+        rc0, rc1, rc2 = -h * rot[0, 2], -h * rot[1, 2], -h * rot[2, 2]
+        for j in range(3):
+            d[0, j] = w[1, j] * rc2 - w[2, j] * rc1
+            d[1, j] = w[2, j] * rc0 - w[0, j] * rc2
+            d[2, j] = w[0, j] * rc1 - w[1, j] * rc0
+        for i in range(3):
+            m_q[k, i, i] = m
+            for j in range(3):
+                m_q[k, i, 3 + j] = m * d[i, j]
+                m_q[k, 3 + j, i] = m * d[i, j]
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                rot_part = 0.0
+                for a in range(3):
+                    acc += d[a, i] * d[a, j]
+                    rot_part += jw[a, i] * inertia[a] * jw[a, j]
+                m_q[k, 3 + i, 3 + j] = m * acc + rot_part
+        g_q[k, 2] = -m * g
+        for j in range(3):
+            g_q[k, 3 + j] = -m * g * d[2, j]
+    return m_q, g_q
+
+
+@njit(cache=True)
+def _force_map(poses: F64, jac: F64, m: float, h: float, inertia: F64, g: float) -> tuple[F64, F64]:
+    """:func:`leg_force_map` of poses (K, 6) and Jacobians (K, 6, 6), compiled."""
+    m_q, g_q = _mass_and_weight(poses, m, h, inertia, g)
+    k_n = poses.shape[0]
+    f_map = np.empty((k_n, 6, 6))
+    f_static = np.empty((k_n, 6))
+    rhs = np.empty((6, 7))
+    for k in range(k_n):
+        rhs[:, :6] = m_q[k]
+        rhs[:, 6] = g_q[k]
+        sol = np.linalg.solve(np.ascontiguousarray(jac[k].T), rhs)
+        f_map[k] = sol[:, :6]
+        f_static[k] = sol[:, 6]
+    return f_map, f_static
+
+
+def _poses(pose: ArrayLike) -> tuple[F64, tuple[int, ...]]:
+    """Poses (..., 6) as a contiguous (K, 6) array, and the batch shape."""
+    q = np.asarray(pose, dtype=float)
+    if q.shape[-1:] != (6,):
+        raise ValueError(f"dynamics: poses must have shape (..., 6), got {q.shape}")
+    return np.ascontiguousarray(q.reshape(-1, 6)), q.shape[:-1]
 
 
 def mass_matrix_and_weight(pose: ArrayLike, payload: PayloadParams = PAYLOAD) -> tuple[F64, F64]:
@@ -94,24 +159,18 @@ def mass_matrix_and_weight(pose: ArrayLike, payload: PayloadParams = PAYLOAD) ->
     g_q : ndarray (..., 6)
         Generalised weight (N, N m): the generalised force that holds the payload still.
     """
-    q = np.asarray(pose, dtype=float)
-    e = q[..., 3:]
-    m = payload.mass_kg
-    jw = body_rate_matrix(e)
-    d = _com_jacobian(euler_to_matrix(e), jw, payload.com_height_m)
-    d_t = np.swapaxes(d, -1, -2)
-    inertia = np.asarray(payload.inertia_kgm2)
-    m_q = np.zeros(q.shape[:-1] + (6, 6))
-    for i in range(3):
-        m_q[..., i, i] = m
-    m_q[..., :3, 3:] = m * d
-    m_q[..., 3:, :3] = m * d_t
-    m_q[..., 3:, 3:] = m * (d_t @ d) + np.swapaxes(jw, -1, -2) @ (inertia[:, None] * jw)
-    # V = -m g z_com (z down): G = -m g d z_com / dq
-    g_q = np.zeros(q.shape[:-1] + (6,))
-    g_q[..., 2] = -m * GRAVITY_MPS2
-    g_q[..., 3:] = -m * GRAVITY_MPS2 * d[..., 2, :]
-    return m_q, g_q
+    q, batch = _poses(pose)
+    m_q, g_q = _mass_and_weight(q, *_payload_args(payload))
+    return m_q.reshape(batch + (6, 6)), g_q.reshape(batch + (6,))
+
+
+def _payload_args(payload: PayloadParams) -> tuple[float, float, F64, float]:
+    return (
+        float(payload.mass_kg),
+        float(payload.com_height_m),
+        np.asarray(payload.inertia_kgm2, dtype=float),
+        GRAVITY_MPS2,
+    )
 
 
 def leg_force_map(
@@ -133,8 +192,15 @@ def leg_force_map(
         ``J^-T M`` (N per m/s^2 or per rad/s^2).
     f_static : ndarray (..., 6)
         ``J^-T G``: the forces that hold the payload still at ``pose`` (N).
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If a Jacobian is singular.
     """
-    m_q, g_q = mass_matrix_and_weight(pose, payload)
-    jt = np.swapaxes(np.asarray(jac, dtype=float), -1, -2)
-    sol = np.linalg.solve(jt, np.concatenate([m_q, g_q[..., None]], axis=-1))
-    return sol[..., :6], sol[..., 6]
+    q, batch = _poses(pose)
+    j = np.ascontiguousarray(np.asarray(jac, dtype=float).reshape(-1, 6, 6))
+    if j.shape[0] != q.shape[0]:
+        raise ValueError(f"leg_force_map: {q.shape[0]} poses but {j.shape[0]} Jacobians")
+    f_map, f_static = _force_map(q, j, *_payload_args(payload))
+    return f_map.reshape(batch + (6, 6)), f_static.reshape(batch + (6,))

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
 
@@ -199,19 +200,86 @@ def _cross(a: F64, b: F64) -> F64:
     return out
 
 
+@njit(cache=True)
+def _ik(poses: F64, base: F64, plat: F64, h0: float, with_jac: bool) -> tuple[F64, F64, F64, F64]:
+    """Inverse kinematics of poses (K, 6): the one implementation, compiled.
+
+    Returns world leg vectors ``L_i = t + R q_i - b_i`` (K, 6, 3), rotated platform joints
+    ``R q_i`` (K, 6, 3), leg lengths (K, 6) and, if ``with_jac``, ``d l / d pose`` (K, 6, 6)
+    (else an empty (K, 0, 0) array). ``t = (x, -y, h0 - z)``, ``R = FLIP T_L FLIP``; the
+    Jacobian's rows are ``[n^T FLIP, ((R q_i) x n)^T FLIP E]`` with ``E`` the map of Euler
+    rates to angular velocity in fixed axes (``omega = phi_dot R e_x + theta_dot Rz e_y +
+    psi_dot e_z``).
+    """
+    k_n = poses.shape[0]
+    legs = np.empty((k_n, 6, 3))
+    rq = np.empty((k_n, 6, 3))
+    lengths = np.empty((k_n, 6))
+    jac = np.empty((k_n, 6, 6)) if with_jac else np.empty((k_n, 0, 0))
+    for k in range(k_n):
+        x, y, z, phi, th, psi = poses[k]
+        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
+        cp, sp = math.cos(psi), math.sin(psi)
+        m = euler_matrix_entries(cf, sf, ct, st, cp, sp)
+        # R_w = FLIP T_L FLIP: the entries with exactly one flipped index change sign
+        r00, r01, r02 = m[0], -m[1], -m[2]
+        r10, r11, r12 = -m[3], m[4], m[5]
+        r20, r21, r22 = -m[6], m[7], m[8]
+        tx, ty, tz = x, -y, -z + h0
+        # E with its rows flipped (world omega from aircraft Euler rates)
+        e00, e01 = ct * cp, -sp
+        e10, e11 = -(ct * sp), -cp
+        e20 = st
+        for i in range(6):
+            qx, qy, qz = plat[i, 0], plat[i, 1], plat[i, 2]
+            ax = qx * r00 + qy * r01 + qz * r02
+            ay = qx * r10 + qy * r11 + qz * r12
+            az = qx * r20 + qy * r21 + qz * r22
+            rq[k, i, 0], rq[k, i, 1], rq[k, i, 2] = ax, ay, az
+            lx = ax + tx - base[i, 0]
+            ly = ay + ty - base[i, 1]
+            lz = az + tz - base[i, 2]
+            legs[k, i, 0], legs[k, i, 1], legs[k, i, 2] = lx, ly, lz
+            ln = math.sqrt(lx * lx + ly * ly + lz * lz)
+            lengths[k, i] = ln
+            if with_jac:
+                nx, ny, nz = lx / ln, ly / ln, lz / ln
+                cx = ay * nz - az * ny
+                cy = az * nx - ax * nz
+                cz = ax * ny - ay * nx
+                jac[k, i, 0], jac[k, i, 1], jac[k, i, 2] = nx, -ny, -nz
+                jac[k, i, 3] = cx * e00 + cy * e10 + cz * e20
+                jac[k, i, 4] = cx * e01 + cy * e11
+                jac[k, i, 5] = -cz
+    return legs, rq, lengths, jac
+
+
+def _ik_of(pose: ArrayLike, geom: StewartGeometry, with_jac: bool) -> tuple[F64, ...]:
+    """:func:`_ik` of poses (..., 6), its outputs shaped (..., 6, ...)."""
+    p = np.asarray(pose, dtype=float)
+    if p.shape[-1:] != (6,):
+        raise ValueError(f"kinematics: poses must have shape (..., 6), got {p.shape}")
+    batch = p.shape[:-1]
+    out = _ik(
+        np.ascontiguousarray(p.reshape(-1, 6)),
+        geom.base_joints_m,
+        geom.platform_joints_m,
+        geom.neutral_height_m,
+        with_jac,
+    )
+    legs, rq, lengths, jac = out
+    return (
+        legs.reshape(batch + (6, 3)),
+        rq.reshape(batch + (6, 3)),
+        lengths.reshape(batch + (6,)),
+        jac.reshape(batch + jac.shape[1:]),
+    )
+
+
 def _legs(pose: ArrayLike, geom: StewartGeometry) -> tuple[F64, F64]:
     """World leg vectors (..., 6, 3) and rotated platform joints R q_i (..., 6, 3)."""
-    legs, rq, _trig = _legs_trig(np.asarray(pose, dtype=float), geom)
+    legs, rq, _l, _j = _ik_of(pose, geom, False)
     return legs, rq
-
-
-def _legs_trig(p: F64, geom: StewartGeometry) -> tuple[F64, F64, tuple[F64, ...]]:
-    """:func:`_legs` of poses ``p`` (..., 6), and the :func:`euler_trig` of them."""
-    t, r, trig = _world(p, geom)
-    rq = np.matmul(geom.platform_joints_m, np.swapaxes(r, -1, -2))
-    legs = rq + t[..., None, :]
-    legs -= geom.base_joints_m
-    return legs, rq, trig
 
 
 def leg_vectors(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
@@ -222,30 +290,10 @@ def leg_vectors(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
 def leg_lengths(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
     """Inverse kinematics: leg lengths (m) for pose(s) of shape (..., 6) -> (..., 6).
 
-    One pose (the safety layer's hot path) takes a scalar route through the same rotation
-    formula (:func:`~stewart_twin.core.frames.euler_matrix_entries`) and the same array
-    operations, so a pose gives the same bits alone and inside a batch.
+    One compiled kernel serves one pose and batches, so a pose gives the same bits alone and
+    inside a batch.
     """
-    p = np.asarray(pose, dtype=float)
-    if p.shape == (6,):
-        legs = _legs_one(p, geom)
-    else:
-        legs = _legs(p, geom)[0]
-    return np.sqrt(np.sum(legs * legs, axis=-1))
-
-
-def _legs_one(pose: F64, geom: StewartGeometry) -> F64:
-    """World leg vectors (6, 3) of one pose: :func:`_legs` with Python-float trigonometry."""
-    x, y, z, phi, th, psi = pose.tolist()
-    m = euler_matrix_entries(
-        math.cos(phi), math.sin(phi), math.cos(th), math.sin(th), math.cos(psi), math.sin(psi)
-    )
-    # R_w = FLIP T_L FLIP: the entries with exactly one flipped index change sign
-    r = np.array([[m[0], -m[1], -m[2]], [-m[3], m[4], m[5]], [-m[6], m[7], m[8]]])
-    legs = geom.platform_joints_m @ r.T
-    legs += (x, -y, -z + geom.neutral_height_m)
-    legs -= geom.base_joints_m
-    return legs
+    return _ik_of(pose, geom, False)[2]
 
 
 def inverse_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
@@ -269,19 +317,6 @@ def inverse_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
     return np.concatenate([n, _cross(rq, n)], axis=-1)
 
 
-def _euler_rate_to_fixed_omega(trig: tuple[F64, ...], batch_shape: tuple[int, ...]) -> F64:
-    """Matrix (..., 3, 3) mapping Z-Y-X Euler rates to angular velocity in fixed axes.
-
-    ``omega = phi_dot R[:, 0] + theta_dot Rz(psi) e_y + psi_dot e_z``; equal to
-    ``T_L @ frames.body_rate_matrix`` (never singular), written vectorised here from the
-    :func:`~stewart_twin.core.frames.euler_trig` of the angles.
-    """
-    _cf, _sf, ct, st, cp, sp = trig
-    z = np.zeros_like(ct)
-    m = (ct * cp, -sp, z, ct * sp, cp, z, -st, z, z + 1.0)
-    return np.stack(m, axis=-1).reshape(batch_shape + (3, 3))
-
-
 def pose_rate_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
     """``d l / d pose``: leg rates (m/s) from pose rates (aircraft convention, Euler rates).
 
@@ -294,19 +329,10 @@ def pose_rate_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64
 def lengths_and_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> tuple[F64, F64]:
     """Leg lengths (..., 6) (m) and :func:`pose_rate_jacobian` (..., 6, 6) from one IK pass.
 
-    The lengths have the bits of :func:`leg_lengths` of a batch of poses (..., 6).
+    The lengths have the bits of :func:`leg_lengths`.
     """
-    p = np.asarray(pose, dtype=float)
-    legs, rq, trig = _legs_trig(p, geom)
-    lengths = np.sqrt(np.sum(legs * legs, axis=-1))
-    n = legs / lengths[..., None]
-    # World omega = FLIP @ omega_aircraft_fixed = FLIP @ E(euler) @ euler_dot.
-    e = _euler_rate_to_fixed_omega(trig, p.shape[:-1])
-    e *= _SIGN[:, None]
-    out = np.empty(n.shape[:-1] + (6,))
-    np.multiply(n, _SIGN, out=out[..., :3])  # n^T FLIP
-    np.matmul(_cross(rq, n), e, out=out[..., 3:])
-    return lengths, out
+    _legs_, _rq, lengths, jac = _ik_of(pose, geom, True)
+    return lengths, jac
 
 
 def forward_kinematics(

@@ -46,6 +46,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.frames import GRAVITY_MPS2
@@ -594,19 +595,25 @@ class _YawMix:
             raise ValueError("_YawMix: out must be contiguous")
         self._rows = np.flatnonzero(np.any(p1 != 0.0, axis=1) | np.any(p2 != 0.0, axis=1))
         self._parts = tuple(np.ascontiguousarray(m[self._rows]) for m in (p0, p1, p2))
-        self._buf = np.empty_like(self._parts[0])
         np.copyto(self._out2, p0)
         self.out = out
 
     def __call__(self, cy: float, sy: float) -> F64:
         """``out`` at the yaw angle of cosine ``cy`` and sine ``sy``."""
         r0, r1, r2 = self._parts
-        b = self._buf
-        np.multiply(r1, cy, out=b)
-        b += r0
-        b += sy * r2
-        self._out2[self._rows] = b
+        _yaw_mix_rows(r0, r1, r2, cy, sy, self._rows, self._out2)
         return self.out
+
+
+@njit(cache=True)
+def _yaw_mix_rows(
+    r0: F64, r1: F64, r2: F64, cy: float, sy: float, rows: NDArray[np.int64], out: F64
+) -> None:
+    """``out[rows[i]] = (r1[i] cy + r0[i]) + sy r2[i]``, entry by entry."""
+    for i in range(rows.size):
+        o = out[rows[i]]
+        for j in range(r0.shape[1]):
+            o[j] = r1[i, j] * cy + r0[i, j] + sy * r2[i, j]
 
 
 def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
