@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from stewart_twin.core.limits import WorkspaceLimits
@@ -279,7 +280,11 @@ class RodRows:
 
     @staticmethod
     def envelope_matrix(
-        jac: F64, brake_s: F64 | None, p_cols: F64, v_cols: F64, out: F64 | None = None
+        jac: F64,
+        brake_s: F64 | None,
+        p_cols: F64,
+        v_cols: F64,
+        out: F64 | None = None,
     ) -> tuple[F64, F64]:
         """Row matrices ``J_k (P_k + c_k V_k)`` and ``J_k V_k``, stacked (6K, n).
 
@@ -296,16 +301,30 @@ class RodRows:
             Where to write the rod rows (C-contiguous).
         """
         k, _, n = p_cols.shape
-        a_vel = np.matmul(jac, v_cols).reshape(-1, n)
         a = np.empty((6 * k, n)) if out is None else out
-        a3 = a.reshape(k, 6, n)
-        if not np.shares_memory(a3, a):
+        if not a.flags.c_contiguous:
             raise ValueError("envelope_matrix: out must be C-contiguous")
-        np.matmul(jac, p_cols, out=a3)
-        if brake_s is not None:
-            c = np.repeat(np.asarray(brake_s, dtype=float), 6)
-            a += c[:, None] * a_vel
+        a_vel = np.empty((6 * k, n))
+        c = np.zeros(k) if brake_s is None else np.asarray(brake_s, dtype=float)
+        _envelope(jac, c, p_cols, v_cols, a, a_vel)
         return a, a_vel
+
+
+@njit(cache=True)
+def _envelope(jac: F64, c: F64, p_cols: F64, v_cols: F64, a: F64, a_vel: F64) -> None:
+    """``a_vel = J_k V_k`` and ``a = J_k P_k + c_k a_vel``, row ``6 k + i`` per leg i."""
+    n = p_cols.shape[2]
+    for k in range(p_cols.shape[0]):
+        for i in range(6):
+            r = 6 * k + i
+            for col in range(n):
+                sp = 0.0
+                sv = 0.0
+                for j in range(6):
+                    sp += jac[k, i, j] * p_cols[k, j, col]
+                    sv += jac[k, i, j] * v_cols[k, j, col]
+                a_vel[r, col] = sv
+                a[r, col] = sp + c[k] * sv
 
 
 def constraint_points(n_points: int, stride: int, n_first: int = 1) -> NDArray[np.int64]:
