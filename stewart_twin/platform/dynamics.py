@@ -124,14 +124,47 @@ def _force_map(poses: F64, jac: F64, m: float, h: float, inertia: F64, g: float)
     k_n = poses.shape[0]
     f_map = np.empty((k_n, 6, 6))
     f_static = np.empty((k_n, 6))
+    lu = np.empty((6, 6))
     rhs = np.empty((6, 7))
     for k in range(k_n):
+        lu[:, :] = jac[k].T
         rhs[:, :6] = m_q[k]
         rhs[:, 6] = g_q[k]
-        sol = np.linalg.solve(np.ascontiguousarray(jac[k].T), rhs)
-        f_map[k] = sol[:, :6]
-        f_static[k] = sol[:, 6]
+        _solve_in_place(lu, rhs)
+        f_map[k] = rhs[:, :6]
+        f_static[k] = rhs[:, 6]
     return f_map, f_static
+
+
+@njit(cache=True)
+def _solve_in_place(a: F64, b: F64) -> None:
+    """``b <- a^-1 b`` by Gaussian elimination with partial pivoting (``a`` is overwritten):
+    the 6 x 6 systems here are too small for a LAPACK call's overhead to pay."""
+    n = a.shape[0]
+    for c in range(n):
+        piv = c
+        for r in range(c + 1, n):
+            if abs(a[r, c]) > abs(a[piv, c]):
+                piv = r
+        if a[piv, c] == 0.0:
+            raise np.linalg.LinAlgError("leg_force_map: singular Jacobian")
+        if piv != c:
+            for j in range(n):
+                a[c, j], a[piv, j] = a[piv, j], a[c, j]
+            for j in range(b.shape[1]):
+                b[c, j], b[piv, j] = b[piv, j], b[c, j]
+        for r in range(c + 1, n):
+            f = a[r, c] / a[c, c]
+            for j in range(c, n):
+                a[r, j] -= f * a[c, j]
+            for j in range(b.shape[1]):
+                b[r, j] -= f * b[c, j]
+    for c in range(n - 1, -1, -1):
+        for j in range(b.shape[1]):
+            s = b[c, j]
+            for r in range(c + 1, n):
+                s -= a[c, r] * b[r, j]
+            b[c, j] = s / a[c, c]
 
 
 def _poses(pose: ArrayLike) -> tuple[F64, tuple[int, ...]]:

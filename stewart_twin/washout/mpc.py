@@ -616,6 +616,49 @@ def _yaw_mix_rows(
             o[j] = r1[i, j] * cy + r0[i, j] + sy * r2[i, j]
 
 
+@njit(cache=True)
+def _brake_seconds(
+    jac: F64, vbar: F64, acc_max: F64, leg_vel_max: float, rod_brake_acc: float, dt_s: float
+) -> F64:
+    """:meth:`MPCWashout._brake_seconds`: ``dt + t_stop / 2`` per rod point (0 on the first),
+    ``t_stop = max(max_j |v_j| / a_max_j, max_i min(|J v|_i, v_leg_max) / a_brake)``."""
+    k_n = jac.shape[0]
+    out = np.empty(k_n)
+    for k in range(k_n):
+        t_dof = 0.0
+        for j in range(6):
+            t_dof = max(t_dof, abs(vbar[k, j]) / acc_max[j])
+        jv_max = 0.0
+        for i in range(6):
+            s = 0.0
+            for j in range(6):
+                s += jac[k, i, j] * vbar[k, j]
+            jv_max = max(jv_max, min(abs(s), leg_vel_max))
+        out[k] = dt_s + 0.5 * max(t_dof, jv_max / rod_brake_acc)
+    out[0] = 0.0
+    return out
+
+
+@njit(cache=True)
+def _leg_acc_drift(
+    jac: F64,
+    vbar: F64,
+    pts: NDArray[np.int64],
+    prv: NDArray[np.int64],
+    nxt: NDArray[np.int64],
+    inv_dt: F64,
+) -> F64:
+    """``(J[nxt] - J[prv]) / dt @ vbar[pts]`` per leg-acceleration point, flattened (m/s^2)."""
+    out = np.empty(6 * pts.size)
+    for m in range(pts.size):
+        for i in range(6):
+            s = 0.0
+            for j in range(6):
+                s += (jac[nxt[m], i, j] - jac[prv[m], i, j]) * inv_dt[m] * vbar[pts[m], j]
+            out[6 * m + i] = s
+    return out
+
+
 def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
     """``m @ tr[i]`` for the three parts of ``T(psi) R^-1`` (see :class:`_YawMix`)."""
     return tuple(np.ascontiguousarray(m @ t) for t in tr)  # type: ignore[return-value]
@@ -806,6 +849,7 @@ class MPCWashout:
             )
         self.dt_s = float(dt_s)
         self.limits = limits
+        self._neg_vel_max = -np.asarray(limits.vel_max, dtype=float)
         self.geometry = geometry or GEOMETRY
         self.vestibular = vestibular or DEFAULT_MODEL
         self.problem = build_mpc_problem(
@@ -1200,8 +1244,8 @@ class MPCWashout:
         # clipped to Table 4: an absurd accepted plan (a solver returning garbage) must not
         # linearise the rows about an impossible pose or rate
         lim = self.limits
-        pbar = np.clip(rods.linearisation_poses(x0, self._plan), lim.pos_min, lim.pos_max)
-        vbar = np.clip(rods.linearisation_rates(x0, self._plan), -lim.vel_max, lim.vel_max)
+        pbar = rods.linearisation_poses(x0, self._plan, lim.pos_min, lim.pos_max)
+        vbar = rods.linearisation_rates(x0, self._plan, self._neg_vel_max, lim.vel_max)
         return pbar, vbar
 
     def _recovering(self, x0: F64, jac0: F64) -> bool:
@@ -1230,21 +1274,15 @@ class MPCWashout:
     def _brake_seconds(self, jac: F64, vbar: F64) -> F64:
         """Seconds of travel (K,) a leg needs to stop at each rod point, as the safety layer
         plans it: one period plus half the proportional-braking time of the slowest DOF / leg.
+        Not on the first (realised) point: its state is mostly decided already, and after a
+        fallback it may sit in the envelope; there the position rows (with
+        ``rod_margin_first_m``) keep the QP feasible and the later points brake.
         """
         prm = self.params
-        jv = np.abs(np.einsum("kij,kj->ki", jac, vbar))
-        if prm.leg_vel_max_mps is not None:
-            jv = np.minimum(jv, prm.leg_vel_max_mps)
-        t_stop = np.maximum(
-            (np.abs(vbar) / self.limits.acc_max).max(axis=1),
-            jv.max(axis=1) / prm.rod_brake_acc_mps2,
+        vmax = math.inf if prm.leg_vel_max_mps is None else prm.leg_vel_max_mps
+        return _brake_seconds(
+            jac, vbar, self.limits.acc_max, vmax, prm.rod_brake_acc_mps2, self.dt_s
         )
-        brake = self.dt_s + 0.5 * t_stop
-        # not on the first (realised) point: its state is mostly decided already, and after a
-        # fallback it may sit in the envelope; there the position rows (with
-        # rod_margin_first_m) keep the QP feasible and the later points brake
-        brake[0] = 0.0
-        return brake
 
     def _rod_rows(self, x0: F64, m2: int, bl_list: list[F64], bu_list: list[F64]) -> None:
         """Rod, leg-speed, leg-acceleration and leg-force rows of ``_a_full`` from row ``m2`` on;
@@ -1292,8 +1330,7 @@ class MPCWashout:
         acceleration at a constant pose rate, by a central (last point: backward) difference of
         the Jacobians along the linearisation trajectory (0 about a held pose)."""
         prv, nxt, inv_dt = self._la_fd
-        jdot = (jac[nxt] - jac[prv]) * inv_dt[:, None, None]
-        return np.matmul(jdot, vbar[self._la_pt][:, :, None]).ravel()
+        return _leg_acc_drift(jac, vbar, self._la_pt, prv, nxt, inv_dt)
 
     def _transformed_rows(self, cy: float, sy: float) -> F64:
         """All rows on the DAQP variables, ``_a_full T(psi) R^-1``, from pre-multiplied parts.

@@ -224,10 +224,17 @@ class RodRows:
         self.lo = geometry.rod_min_m + self.margin_m
         self.hi = geometry.rod_max_m - self.margin_m
         self.n_rows = 6 * self.points.size
+        # the same maps as (6K, n) matrices: one matrix-vector product (BLAS) per point set
+        self._p2, self._px2, self._v2, self._vx2 = (
+            m.reshape(self.n_rows, -1) for m in (self.p, self.px, self.v, self.vx)
+        )
 
-    def linearisation_poses(self, x0: F64, moves: F64) -> F64:
-        """Predicted poses (K, 6) at the rod points for moves ``moves`` from state ``x0``."""
-        return self.p @ moves + self.px @ x0
+    def linearisation_poses(
+        self, x0: F64, moves: F64, lo: F64 | None = None, hi: F64 | None = None
+    ) -> F64:
+        """Predicted poses (K, 6) at the rod points for moves ``moves`` from state ``x0``,
+        clipped to ``[lo, hi]`` (6,) if given."""
+        return _affine_points(self._p2, self._px2, moves, x0, lo, hi)
 
     def rows(self, x0: F64, pbar: F64, out: F64 | None = None) -> tuple[F64, F64, F64]:
         """Rows ``A`` (6K, n_u) and bounds ``lo``, ``hi`` (6K,) linearised about ``pbar`` (K, 6)."""
@@ -240,9 +247,12 @@ class RodRows:
         off = (lbar + np.einsum("kij,kj->ki", jac, free - pbar)).ravel()
         return a.reshape(-1, n_u), self.lo - off, self.hi - off
 
-    def linearisation_rates(self, x0: F64, moves: F64) -> F64:
-        """Predicted pose rates (K, 6) at the rod points for moves ``moves`` from ``x0``."""
-        return self.v @ moves + self.vx @ x0
+    def linearisation_rates(
+        self, x0: F64, moves: F64, lo: F64 | None = None, hi: F64 | None = None
+    ) -> F64:
+        """Predicted pose rates (K, 6) at the rod points for moves ``moves`` from ``x0``,
+        clipped to ``[lo, hi]`` (6,) if given."""
+        return _affine_points(self._v2, self._vx2, moves, x0, lo, hi)
 
     def envelope_rows(
         self,
@@ -271,11 +281,8 @@ class RodRows:
             lbar, jac = lengths_and_jacobian(pbar, self.geometry)  # (K, 6), (K, 6, 6)
         self.last_jac = jac
         a, a_vel = self.envelope_matrix(jac, brake_s, self.p, self.v, out)
-        off_vel = np.einsum("kij,kj->ki", jac, self.vx @ x0).ravel()
-        free = self.px @ x0  # (K, 6)
-        off = (lbar + np.einsum("kij,kj->ki", jac, free - pbar)).ravel()
-        if brake_s is not None:
-            off = off + np.repeat(np.asarray(brake_s, dtype=float), 6) * off_vel
+        c = np.zeros(len(pbar)) if brake_s is None else np.asarray(brake_s, dtype=float)
+        off, off_vel = _envelope_offsets(jac, lbar, pbar, self.px, self.vx, x0, c)
         return a, self.lo - off, self.hi - off, a_vel, off_vel
 
     @staticmethod
@@ -311,6 +318,37 @@ class RodRows:
 
 
 @njit(cache=True)
+def _envelope_offsets(
+    jac: F64, lbar: F64, pbar: F64, px: F64, vx: F64, x0: F64, c: F64
+) -> tuple[F64, F64]:
+    """The envelope rows' constant parts (6K,): ``off_vel = J_k (Vx_k x0)`` (the leg rates of
+    the free response) and ``off = lbar_k + J_k (Px_k x0 - pbar_k) + c_k off_vel``."""
+    k_n, n_x = px.shape[0], px.shape[2]
+    off = np.empty(6 * k_n)
+    off_vel = np.empty(6 * k_n)
+    free = np.empty(6)
+    rate = np.empty(6)
+    for k in range(k_n):
+        for j in range(6):
+            fp = 0.0
+            fv = 0.0
+            for m in range(n_x):
+                fp += px[k, j, m] * x0[m]
+                fv += vx[k, j, m] * x0[m]
+            free[j] = fp - pbar[k, j]
+            rate[j] = fv
+        for i in range(6):
+            ov = 0.0
+            o = 0.0
+            for j in range(6):
+                ov += jac[k, i, j] * rate[j]
+                o += jac[k, i, j] * free[j]
+            off_vel[6 * k + i] = ov
+            off[6 * k + i] = lbar[k, i] + o + c[k] * ov
+    return off, off_vel
+
+
+@njit(cache=True)
 def _envelope(jac: F64, c: F64, p_cols: F64, v_cols: F64, a: F64, a_vel: F64) -> None:
     """``a_vel = J_k V_k`` and ``a = J_k P_k + c_k a_vel``, row ``6 k + i`` per leg i."""
     n = p_cols.shape[2]
@@ -325,6 +363,18 @@ def _envelope(jac: F64, c: F64, p_cols: F64, v_cols: F64, a: F64, a_vel: F64) ->
                     sv += jac[k, i, j] * v_cols[k, j, col]
                 a_vel[r, col] = sv
                 a[r, col] = sp + c[k] * sv
+
+
+def _affine_points(g2: F64, gx2: F64, moves: F64, x0: F64, lo: F64 | None, hi: F64 | None) -> F64:
+    """``G moves + Gx x0`` (K, 6) for (6K, n) / (6K, n_x) maps, clipped to ``[lo, hi]``."""
+    out = g2 @ moves
+    out += gx2 @ x0
+    out = out.reshape(-1, 6)
+    if lo is not None:
+        np.maximum(out, lo, out=out)
+    if hi is not None:
+        np.minimum(out, hi, out=out)
+    return out
 
 
 def constraint_points(n_points: int, stride: int, n_first: int = 1) -> NDArray[np.int64]:
