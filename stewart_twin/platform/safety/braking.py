@@ -12,7 +12,10 @@ wall (which would give a velocity step and an acceleration spike at the head).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 F64 = NDArray[np.float64]
@@ -45,8 +48,48 @@ def braking_speed(distance: ArrayLike, acc: ArrayLike, dt_s: float) -> F64:
 
 def brake_fast(d: F64, a_dt: float | F64, two_a: float | F64, inv_dt: float) -> F64:
     """:func:`braking_speed` with precomputed ``a dt``, ``2 a``, ``1 / dt`` (no checks)."""
-    d = np.maximum(d, 0.0)
-    return np.maximum(np.minimum(d * inv_dt, a_dt), np.sqrt(two_a * d) - 0.5 * a_dt)
+    n = d.shape[0]
+    out = np.empty(n)
+    _brake_into(d, np.broadcast_to(a_dt, n), np.broadcast_to(two_a, n), inv_dt, out)
+    return out
+
+
+@njit(cache=True)
+def _brake(d: float, a_dt: float, two_a: float, inv_dt: float) -> float:
+    """One entry of :func:`brake_fast`."""
+    d = max(d, 0.0)
+    return max(min(d * inv_dt, a_dt), math.sqrt(two_a * d) - 0.5 * a_dt)
+
+
+@njit(cache=True)
+def _brake_into(d: F64, a_dt: F64, two_a: F64, inv_dt: float, out: F64) -> None:
+    for i in range(d.shape[0]):
+        out[i] = _brake(d[i], a_dt[i], two_a[i], inv_dt)
+
+
+@njit(cache=True)
+def _box_bounds(
+    lo: F64, hi: F64, v_max: F64, dv: F64, two_a: F64, inv_dt: float, d_crit: F64, x: F64, v: F64
+) -> tuple[F64, F64, F64, F64]:
+    """:meth:`BoxLimiter.bounds`, entry by entry (same operations, same bits)."""
+    n = x.shape[0]
+    near = False
+    for i in range(n):
+        near = near or hi[i] - x[i] < d_crit[i] or x[i] - lo[i] < d_crit[i]
+    b_lo, b_hi = np.empty(n), np.empty(n)
+    w_lo, w_hi = np.empty(n), np.empty(n)
+    for i in range(n):
+        if near:  # else every face is farther than the braking distance
+            w_hi[i] = _brake(hi[i] - x[i], dv[i], two_a[i], inv_dt)
+            w_lo[i] = -_brake(x[i] - lo[i], dv[i], two_a[i], inv_dt)
+        else:
+            w_hi[i] = math.inf
+            w_lo[i] = -math.inf
+        top = min(min(v_max[i], v[i] + dv[i]), w_hi[i])
+        bot = max(max(-v_max[i], v[i] - dv[i]), w_lo[i])
+        b_lo[i] = bot
+        b_hi[i] = max(bot, top)
+    return b_lo, b_hi, w_lo, w_hi
 
 
 class BoxLimiter:
@@ -80,26 +123,20 @@ class BoxLimiter:
         vl = self.v_max + 0.5 * self.dv
         self.d_crit = vl * vl / self.two_a
         n = self.lo.shape
-        self._inf = np.full(n, np.inf)
-        self._minf = np.full(n, -np.inf)
-
-    def walls(self, x: F64) -> tuple[F64, F64]:
-        """Braking-curve bounds ``(lowest, highest)`` velocity at position ``x``."""
-        d_hi, d_lo = self.hi - x, x - self.lo
-        if bool(((d_hi < self.d_crit) | (d_lo < self.d_crit)).any()):
-            wall_hi = brake_fast(d_hi, self.dv, self.two_a, self.inv_dt)
-            wall_lo = -brake_fast(d_lo, self.dv, self.two_a, self.inv_dt)
-            return wall_lo, wall_hi
-        return self._minf, self._inf  # every face farther than the braking distance
+        # per-entry copies for the compiled kernel
+        self._v_max, self._dv, self._two_a, self._d_crit = (
+            np.broadcast_to(np.asarray(a, dtype=float), n).copy()
+            for a in (self.v_max, self.dv, self.two_a, self.d_crit)
+        )
 
     def bounds(self, x: F64, v: F64) -> tuple[F64, F64, F64, F64]:
         """Velocity bounds ``(lo, hi)`` of the next step and the walls ``(wall_lo, wall_hi)``.
 
-        ``lo <= hi`` always; where rounding would make them cross, ``hi`` is raised to ``lo``
-        (callers let the walls win afterwards).
+        ``hi = min(v_max, v + a dt, wall_hi)``, ``lo = max(-v_max, v - a dt, wall_lo)``, the
+        walls the braking curves of both faces (infinite when every face is farther than the
+        braking distance). ``lo <= hi`` always; where rounding would make them cross, ``hi``
+        is raised to ``lo`` (callers let the walls win afterwards).
         """
-        wall_lo, wall_hi = self.walls(x)
-        hi = np.minimum(np.minimum(self.v_max, v + self.dv), wall_hi)
-        lo = np.maximum(np.maximum(-self.v_max, v - self.dv), wall_lo)
-        hi = np.maximum(lo, hi)
-        return lo, hi, wall_lo, wall_hi
+        return _box_bounds(
+            self.lo, self.hi, self._v_max, self._dv, self._two_a, self.inv_dt, self._d_crit, x, v
+        )
