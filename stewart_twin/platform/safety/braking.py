@@ -38,37 +38,32 @@ def braking_speed(distance: ArrayLike, acc: ArrayLike, dt_s: float) -> F64:
     Returns
     -------
     ndarray
-        ``max(min(d / dt, a dt), sqrt(2 a d) - a dt / 2)`` (m/s or rad/s), >= 0. Invariant under
-        braking at ``a``: see the module docstring.
+        ``max(min(d / dt, a dt), sqrt(2 a d) - a dt / 2)`` (m/s or rad/s), >= 0, with
+        ``d = max(distance, 0)``. Invariant under braking at ``a``: see the module docstring.
     """
-    d = np.maximum(np.asarray(distance, dtype=float), 0.0)
-    a = np.asarray(acc, dtype=float)
-    return np.maximum(np.minimum(d / dt_s, a * dt_s), np.sqrt(2.0 * a * d) - 0.5 * a * dt_s)
-
-
-def brake_fast(d: F64, a_dt: float | F64, two_a: float | F64, inv_dt: float) -> F64:
-    """:func:`braking_speed` with precomputed ``a dt``, ``2 a``, ``1 / dt`` (no checks)."""
-    n = d.shape[0]
-    out = np.empty(n)
-    _brake_into(d, np.broadcast_to(a_dt, n), np.broadcast_to(two_a, n), inv_dt, out)
+    d, a = np.broadcast_arrays(np.asarray(distance, dtype=float), np.asarray(acc, dtype=float))
+    out = np.empty(d.shape)
+    _braking_speed_into(d.ravel(), a.ravel(), float(dt_s), out.reshape(-1))
     return out
 
 
 @njit(cache=True)
-def _brake(d: float, a_dt: float, two_a: float, inv_dt: float) -> float:
-    """One entry of :func:`brake_fast`."""
+def _braking_speed_into(d: F64, a: F64, dt_s: float, out: F64) -> None:
+    inv_dt = 1.0 / dt_s
+    for i in range(d.shape[0]):
+        out[i] = braking_speed_entry(d[i], a[i] * dt_s, 2.0 * a[i], inv_dt)
+
+
+@njit(cache=True)
+def braking_speed_entry(d: float, a_dt: float, two_a: float, inv_dt: float) -> float:
+    """:func:`braking_speed` of one entry, with precomputed ``a dt``, ``2 a``, ``1 / dt``:
+    the one implementation of the curve, compiled."""
     d = max(d, 0.0)
     return max(min(d * inv_dt, a_dt), math.sqrt(two_a * d) - 0.5 * a_dt)
 
 
 @njit(cache=True)
-def _brake_into(d: F64, a_dt: F64, two_a: F64, inv_dt: float, out: F64) -> None:
-    for i in range(d.shape[0]):
-        out[i] = _brake(d[i], a_dt[i], two_a[i], inv_dt)
-
-
-@njit(cache=True)
-def _box_bounds(
+def box_bounds(
     lo: F64, hi: F64, v_max: F64, dv: F64, two_a: F64, inv_dt: float, d_crit: F64, x: F64, v: F64
 ) -> tuple[F64, F64, F64, F64]:
     """:meth:`BoxLimiter.bounds`, entry by entry (same operations, same bits)."""
@@ -80,8 +75,8 @@ def _box_bounds(
     w_lo, w_hi = np.empty(n), np.empty(n)
     for i in range(n):
         if near:  # else every face is farther than the braking distance
-            w_hi[i] = _brake(hi[i] - x[i], dv[i], two_a[i], inv_dt)
-            w_lo[i] = -_brake(x[i] - lo[i], dv[i], two_a[i], inv_dt)
+            w_hi[i] = braking_speed_entry(hi[i] - x[i], dv[i], two_a[i], inv_dt)
+            w_lo[i] = -braking_speed_entry(x[i] - lo[i], dv[i], two_a[i], inv_dt)
         else:
             w_hi[i] = math.inf
             w_lo[i] = -math.inf
@@ -137,6 +132,6 @@ class BoxLimiter:
         braking distance). ``lo <= hi`` always; where rounding would make them cross, ``hi``
         is raised to ``lo`` (callers let the walls win afterwards).
         """
-        return _box_bounds(
+        return box_bounds(
             self.lo, self.hi, self._v_max, self._dv, self._two_a, self.inv_dt, self._d_crit, x, v
         )

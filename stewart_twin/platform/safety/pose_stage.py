@@ -8,11 +8,14 @@ face by a braking curve (:mod:`.braking`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from stewart_twin.core.limits import WorkspaceLimits
-from stewart_twin.platform.safety.braking import BoxLimiter, brake_fast
+from stewart_twin.platform.safety.braking import BoxLimiter, box_bounds, braking_speed_entry
 
 F64 = NDArray[np.float64]
 
@@ -40,11 +43,12 @@ class PoseStage:
         self.box = BoxLimiter(limits.pos_min, limits.pos_max, limits.vel_max, acc, dt_s)
         self.inv_a = 1.0 / acc
         a_app = acc * approach_fraction
-        self._app_dv = a_app * dt_s
-        self._app_2a = 2.0 * a_app
+        n = acc.shape
+        self._app_dv = np.broadcast_to(a_app * dt_s, n).copy()
+        self._app_2a = np.broadcast_to(2.0 * a_app, n).copy()
         self._app_small = float((a_app * dt_s * dt_s).min())
-        self._tol_v = TOL * self.box.v_max
-        self._dv_tol = self.box.dv * (1.0 + TOL)
+        self._tol_v = np.broadcast_to(TOL * self.box.v_max, n).copy()
+        self._dv_tol = np.broadcast_to(self.box.dv * (1.0 + TOL), n).copy()
 
     def clip(self, pose: F64) -> tuple[F64, bool]:
         """``pose`` clipped to the Table 4 box, and whether it was outside."""
@@ -67,19 +71,69 @@ class PoseStage:
         lo, hi : ndarray (6,)
             The velocity bounds of this step (for the leg planner's candidates).
         """
-        box, inv_dt = self.box, self.box.inv_dt
-        err = target_prev - x
-        aerr = np.abs(err)
-        if float(aerr.max()) <= self._app_small:  # tracking: the correction is dead-beat
-            v_des = (target - x) * inv_dt
-        else:
-            corr = np.minimum(aerr * inv_dt, brake_fast(aerr, self._app_dv, self._app_2a, inv_dt))
-            v_des = (target - target_prev) * inv_dt + np.copysign(corr, err)
-        lo, hi, wall_lo, wall_hi = box.bounds(x, v)
-        # wall bounds have priority if rounding ever makes the bounds contradict
-        v_new = np.minimum(np.maximum(np.minimum(np.maximum(v_des, lo), hi), wall_lo), wall_hi)
-        tol_v = self._tol_v
-        f_vel = bool((np.abs(v_des) > box.v_max + tol_v).any())
-        f_acc = bool((np.abs(v_des - v) > self._dv_tol).any())
-        f_pos = bool(((v_des > wall_hi + tol_v) | (v_des < wall_lo - tol_v)).any())
+        box = self.box
+        v_new, f_pos, f_vel, f_acc, lo, hi = _pose_velocity(
+            x,
+            v,
+            target_prev,
+            target,
+            box.lo,
+            box.hi,
+            box._v_max,
+            box._dv,
+            box._two_a,
+            box.inv_dt,
+            box._d_crit,
+            self._app_small,
+            self._app_dv,
+            self._app_2a,
+            self._tol_v,
+            self._dv_tol,
+        )
         return v_new, (f_pos, f_vel, f_acc), lo, hi
+
+
+@njit(cache=True)
+def _pose_velocity(
+    x: F64,
+    v: F64,
+    target_prev: F64,
+    target: F64,
+    lo: F64,
+    hi: F64,
+    v_max: F64,
+    dv: F64,
+    two_a: F64,
+    inv_dt: float,
+    d_crit: F64,
+    app_small: float,
+    app_dv: F64,
+    app_2a: F64,
+    tol_v: F64,
+    dv_tol: F64,
+) -> tuple[F64, bool, bool, bool, F64, F64]:
+    """:meth:`PoseStage.velocity` entry by entry: the dead-beat velocity to the target if the
+    last target was met (to ``app_small``), else the target's velocity plus a braking-curve
+    catch-up; then the box bounds, walls last; and which bound acted."""
+    n = x.shape[0]
+    tracking = True
+    for i in range(n):
+        tracking = tracking and abs(target_prev[i] - x[i]) <= app_small
+    v_des = np.empty(n)
+    for i in range(n):
+        if tracking:
+            v_des[i] = (target[i] - x[i]) * inv_dt
+        else:
+            err = target_prev[i] - x[i]
+            aerr = abs(err)
+            corr = min(aerr * inv_dt, braking_speed_entry(aerr, app_dv[i], app_2a[i], inv_dt))
+            v_des[i] = (target[i] - target_prev[i]) * inv_dt + math.copysign(corr, err)
+    b_lo, b_hi, w_lo, w_hi = box_bounds(lo, hi, v_max, dv, two_a, inv_dt, d_crit, x, v)
+    v_new = np.empty(n)
+    f_pos = f_vel = f_acc = False
+    for i in range(n):
+        v_new[i] = min(max(min(max(v_des[i], b_lo[i]), b_hi[i]), w_lo[i]), w_hi[i])
+        f_vel = f_vel or abs(v_des[i]) > v_max[i] + tol_v[i]
+        f_acc = f_acc or abs(v_des[i] - v[i]) > dv_tol[i]
+        f_pos = f_pos or v_des[i] > w_hi[i] + tol_v[i] or v_des[i] < w_lo[i] - tol_v[i]
+    return v_new, f_pos, f_vel, f_acc, b_lo, b_hi
