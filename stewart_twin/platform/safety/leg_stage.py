@@ -18,9 +18,11 @@
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from stewart_twin.platform.kinematics import StewartGeometry, leg_lengths, pose_rate_jacobian
@@ -152,14 +154,12 @@ class LegPlanner:
         dt, inv_dt = self.dt_s, self._inv_dt
         inv_a4, a_rod = self._inv_a4, self._a_rod
         vmax, dvmax = self._vmax, self._dvmax
-        lv_a = (legs_a - legs) * inv_dt
-        t_a = max(float((np.abs(v_a) * inv_a4).max()), float(np.abs(lv_a).max()) / a_rod)
-        g = legs + lv_a * (dt + 0.5 * t_a)
-        f_rod = not bool(self._ok_rod(g, lv_a))
-        f_vel = float(np.abs(lv_a).max()) > vmax
-        f_acc = float(np.abs(lv_a - lv_prev).max()) > dvmax
+        f_rod, f_vel, f_acc = _leg_checks(
+            legs, legs_a, v_a, lv_prev, inv_dt, inv_a4, a_rod, dt, self._lo, self._hi, vmax, dvmax
+        )
         if not (f_rod or f_vel or f_acc):
             return LegPlan(v_a, legs_a, (False, False, False))
+        lv_a = (legs_a - legs) * inv_dt
         t4 = float((np.abs(v) * inv_a4).max())
         t0 = max(t4, float(np.abs(lv_prev).max()) / a_rod)
         v_b = v * max(0.0, 1.0 - dt / t0) if t0 > 0.0 else np.zeros(6)
@@ -242,21 +242,7 @@ class LegBackstop:
         Returns the velocities and whether anything was limited.
         """
         lo, hi, wall_lo, wall_hi = self.box.bounds(legs, v)
-        tol = self._tol
-        if bool(((v_des <= hi + tol) & (v_des >= lo - tol)).all()):
-            return np.minimum(np.maximum(v_des, lo), hi), False
-        # one common scale on the velocity change of the legs whose current velocity is
-        # feasible; a leg that must brake (current velocity above its curve) is clipped alone
-        delta = v_des - v
-        feasible = (v <= hi) & (v >= lo)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            room = np.where(delta > 0.0, hi - v, lo - v)
-            s_i = np.where(feasible & (np.abs(delta) > 0.0), room / delta, 1.0)
-        s = min(max(float(s_i.min()), 0.0), 1.0)
-        v_new = np.minimum(np.maximum(v + s * delta, lo), hi)
-        # the walls win over everything else (only matters if rounding made bounds cross)
-        v_new = np.minimum(np.maximum(v_new, wall_lo), wall_hi)
-        return v_new, True
+        return _backstop(v, v_des, lo, hi, wall_lo, wall_hi, self._tol)
 
     def clip(self, legs: F64) -> tuple[F64, bool]:
         """Last-resort position clip to the stroke minus the margin, and whether it acted."""
@@ -269,3 +255,69 @@ class LegBackstop:
         if vmax <= 0.0:
             return np.zeros(6)
         return v * max(0.0, 1.0 - self._estop_dv / vmax)
+
+
+@njit(cache=True)
+def _leg_checks(
+    legs: F64,
+    legs_a: F64,
+    v_a: F64,
+    lv_prev: F64,
+    inv_dt: float,
+    inv_a4: F64,
+    a_rod: float,
+    dt: float,
+    lo: float,
+    hi: float,
+    vmax: float,
+    dvmax: float,
+) -> tuple[bool, bool, bool]:
+    """Which leg condition (rod stop, speed, acceleration) the pose velocity ``v_a`` (legs
+    ``legs_a`` after the step) breaks: :meth:`LegPlanner.limit`'s test, entry by entry."""
+    n = legs.shape[0]
+    lv_a = np.empty(n)
+    t_pose = 0.0
+    lv_max = 0.0
+    dlv_max = 0.0
+    for i in range(n):
+        lv_a[i] = (legs_a[i] - legs[i]) * inv_dt
+        t_pose = max(t_pose, abs(v_a[i]) * inv_a4[i])
+        lv_max = max(lv_max, abs(lv_a[i]))
+        dlv_max = max(dlv_max, abs(lv_a[i] - lv_prev[i]))
+    t_a = max(t_pose, lv_max / a_rod)
+    f_rod = False
+    for i in range(n):
+        g = legs[i] + lv_a[i] * (dt + 0.5 * t_a)
+        f_rod = f_rod or not ((g >= lo or lv_a[i] >= 0.0) and (g <= hi or lv_a[i] <= 0.0))
+    return f_rod, lv_max > vmax, dlv_max > dvmax
+
+
+@njit(cache=True)
+def _backstop(
+    v: F64, v_des: F64, lo: F64, hi: F64, wall_lo: F64, wall_hi: F64, tol: float
+) -> tuple[F64, bool]:
+    """:meth:`LegBackstop.limit` within the bounds ``lo``/``hi`` and walls of this step."""
+    n = v.shape[0]
+    v_new = np.empty(n)
+    inside = True
+    for i in range(n):
+        inside = inside and v_des[i] <= hi[i] + tol and v_des[i] >= lo[i] - tol
+    if inside:
+        for i in range(n):
+            v_new[i] = min(max(v_des[i], lo[i]), hi[i])
+        return v_new, False
+    # one common scale on the velocity change of the legs whose current velocity is
+    # feasible; a leg that must brake (current velocity above its curve) is clipped alone
+    s = math.inf
+    for i in range(n):
+        delta = v_des[i] - v[i]
+        s_i = 1.0
+        if v[i] <= hi[i] and v[i] >= lo[i] and abs(delta) > 0.0:
+            s_i = ((hi[i] - v[i]) if delta > 0.0 else (lo[i] - v[i])) / delta
+        s = min(s, s_i)
+    s = min(max(s, 0.0), 1.0)
+    for i in range(n):
+        x = min(max(v[i] + s * (v_des[i] - v[i]), lo[i]), hi[i])
+        # the walls win over everything else (only matters if rounding made bounds cross)
+        v_new[i] = min(max(x, wall_lo[i]), wall_hi[i])
+    return v_new, True
