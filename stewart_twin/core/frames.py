@@ -109,19 +109,32 @@ def matrix_to_euler(r: ArrayLike) -> NDArray[np.float64]:
     """Inverse of :func:`euler_to_matrix`: Z-Y-X Euler angles ``(phi, theta, psi)`` (rad)."""
     m = np.asarray(r, dtype=float)
     if m.shape == (3, 3):
-        # one matrix (the twin's per-tick read): the same ufuncs on scalars, same bits
-        (r00, _, _), (r10, _, _), (r20, r21, r22) = m.tolist()
-        return np.array(
-            [
-                float(np.arctan2(r21, r22)),
-                -float(np.arcsin(min(max(r20, -1.0), 1.0))),
-                float(np.arctan2(r10, r00)),
-            ]
-        )
+        return np.array(euler_from_entries(m[0, 0], m[1, 0], m[2, 0], m[2, 1], m[2, 2]))
     theta = -np.arcsin(np.clip(m[..., 2, 0], -1.0, 1.0))
     phi = np.arctan2(m[..., 2, 1], m[..., 2, 2])
     psi = np.arctan2(m[..., 1, 0], m[..., 0, 0])
     return np.stack([phi, theta, psi], axis=-1)
+
+
+@register_jitable
+def euler_from_entries(
+    r00: float, r10: float, r20: float, r21: float, r22: float
+) -> tuple[float, float, float]:
+    """Z-Y-X Euler angles ``(phi, theta, psi)`` (rad) of one rotation from the five entries of
+    T_L that fix them (one matrix, in Python or inside a compiled kernel)."""
+    return (
+        math.atan2(r21, r22),
+        -math.asin(min(max(r20, -1.0), 1.0)),
+        math.atan2(r10, r00),
+    )
+
+
+@register_jitable
+def aircraft_euler_of_world_matrix(r_world: Any) -> tuple[float, float, float]:
+    """Aircraft-convention Euler angles of a platform -> world rotation in MuJoCo axes, given
+    as its 9 row-major entries: the angles of ``FLIP R FLIP`` (the entries with exactly one
+    flipped index change sign)."""
+    return euler_from_entries(r_world[0], -r_world[3], -r_world[6], r_world[7], r_world[8])
 
 
 def _euler_rate_terms(phi: float, theta: float) -> tuple[float, float, float, float, float, float]:

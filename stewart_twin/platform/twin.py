@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.constants import HEAD_OFFSET_AIRCRAFT_M
 from stewart_twin.core.errors import SimulationError
-from stewart_twin.core.frames import FLIP, matrix_to_euler, vec_aircraft_to_world
+from stewart_twin.core.frames import FLIP, aircraft_euler_of_world_matrix, vec_aircraft_to_world
 from stewart_twin.core.resources import MODELS_DIR
 from stewart_twin.platform.kinematics import GEOMETRY
 
@@ -227,6 +227,46 @@ def _largest_gap(site_xpos: F64, tips: NDArray[np.int64], qsites: NDArray[np.int
     return math.sqrt(worst)
 
 
+@njit(cache=True)
+def _reading(
+    xpos: F64,
+    xmat: F64,
+    neutral_z: float,
+    site_xpos: F64,
+    tips: NDArray[np.int64],
+    qsites: NDArray[np.int64],
+    sensordata: F64,
+    accel: int,
+    gyro: int,
+    qpos: F64,
+    qvel: F64,
+    qadr: NDArray[np.int64],
+    vadr: NDArray[np.int64],
+    actuator_force: F64,
+    act_ids: NDArray[np.int64],
+    flip: F64,
+) -> tuple[F64, F64, F64, F64, F64, F64, float]:
+    """:class:`TwinReading` fields from MuJoCo's arrays, world axes (z up) turned into the
+    aircraft convention (z down; ``flip`` is FLIP's diagonal): the platform pose relative to
+    neutral, legs, leg rates, head accelerometer and gyro, actuator forces and the largest
+    chain gap (:func:`_largest_gap`)."""
+    pose = np.empty(6)
+    pose[0], pose[1], pose[2] = xpos[0], -xpos[1], neutral_z - xpos[2]
+    pose[3], pose[4], pose[5] = aircraft_euler_of_world_matrix(xmat)
+    f = np.empty(3)
+    w = np.empty(3)
+    for i in range(3):
+        f[i] = sensordata[accel + i] * flip[i]
+        w[i] = sensordata[gyro + i] * flip[i]
+    n = qadr.size
+    legs, vel, force = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        legs[i] = qpos[qadr[i]]
+        vel[i] = qvel[vadr[i]]
+        force[i] = actuator_force[act_ids[i]]
+    return pose, legs, vel, f, w, force, _largest_gap(site_xpos, tips, qsites)
+
+
 class StewartTwin:
     """Closed-chain MuJoCo twin of the Stewart platform.
 
@@ -306,9 +346,8 @@ class StewartTwin:
         self._qsites = np.array([m.site(f"platform_joint_{i}").id for i in range(1, N_LEGS + 1)])
         self._key = m.keyframe("home").id
         self._dsbl_sensor = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-        # Elementwise forms of FLIP @ v and FLIP @ R_w @ FLIP (FLIP is diagonal).
+        # FLIP's diagonal: FLIP @ v elementwise
         self._flip_diag = np.diag(FLIP).copy()
-        self._flip_outer = np.outer(np.diag(FLIP), np.diag(FLIP))
 
         self.force_range_n: F64 = m.actuator_forcerange[act_ids].copy()
         self.slew_limit_mps: F64 = m.actuator_dynprm[act_ids, 1].copy()
@@ -391,6 +430,8 @@ class StewartTwin:
         self._platform_xmat = self.data.xmat[self._platform]
         self._warning_counts = self.data.warning.number  # views into the data, made once
         self._qpos = self.data.qpos
+        d = self.data
+        self._views = (d.site_xpos, d.sensordata, d.qvel, d.actuator_force)
         self._lo = self.leg_range_m[:, 0].copy()
         self._hi = self.leg_range_m[:, 1].copy()
         self._warn_total = 0
@@ -558,24 +599,26 @@ class StewartTwin:
 
     def read(self) -> TwinReading:
         """The current measured state (consistent with ``data.time`` after reset/step)."""
-        d = self.data
-        x = self._platform_xpos
-        pose = np.empty(6)
-        pose[0] = x[0]
-        pose[1] = -x[1]
-        pose[2] = self._neutral_z - x[2]
-        pose[3:] = matrix_to_euler(self._flip_outer * self._platform_xmat.reshape(3, 3))
-        sd = d.sensordata
-        return TwinReading(
-            t_s=float(d.time),
-            leg_lengths_m=d.qpos[self._qadr],
-            leg_vel_mps=d.qvel[self._vadr],
-            pose=pose,
-            head_f_mps2=sd[self._accel] * self._flip_diag,
-            head_omega_rad_s=sd[self._gyro] * self._flip_diag,
-            actuator_force_n=d.actuator_force[self._act_ids],
-            constraint_violation_m=_largest_gap(d.site_xpos, self._tips, self._qsites),
+        site_xpos, sensordata, qvel, actuator_force = self._views
+        pose, legs, vel, f, w, force, gap = _reading(
+            self._platform_xpos,
+            self._platform_xmat,
+            self._neutral_z,
+            site_xpos,
+            self._tips,
+            self._qsites,
+            sensordata,
+            self._accel.start,
+            self._gyro.start,
+            self._qpos,
+            qvel,
+            self._qadr,
+            self._vadr,
+            actuator_force,
+            self._act_ids,
+            self._flip_diag,
         )
+        return TwinReading(float(self.data.time), legs, vel, pose, f, w, force, gap)
 
     def _schedule(self, k0: int, k1: int) -> F64:
         """Control rows for substeps ``k0 .. k1 - 1`` after the command, past the table's end
