@@ -77,9 +77,10 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 import scipy.signal
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from stewart_twin.core.frames import GRAVITY_MPS2, euler_rates, euler_to_matrix
+from stewart_twin.core.frames import GRAVITY_MPS2, euler_matrix_entries, euler_rates
 from stewart_twin.core.limits import TABLE4, WorkspaceLimits
 from stewart_twin.cues.base import CueSample
 from stewart_twin.perception.vestibular import TABLE1, DiscreteStateSpace, StateSpace
@@ -88,7 +89,6 @@ from stewart_twin.washout.base import PoseCommand
 F64 = NDArray[np.float64]
 
 _F_1G = np.array([0.0, 0.0, -GRAVITY_MPS2])
-_G_FIXED = np.array([0.0, 0.0, GRAVITY_MPS2])
 _TRANS = ("x", "y", "z")
 _ROT = ("roll", "pitch", "yaw")
 
@@ -412,17 +412,64 @@ class ClassicalFilters:
 
 def scale_inputs(p: ClassicalParams, f_mps2: ArrayLike, omega_rad_s: ArrayLike) -> tuple[F64, F64]:
     """Step 1: scaled, clipped specific force (about 1 g) and body rates, shapes (..., 3)."""
+    return _scale(_scale_vectors(p), f_mps2, omega_rad_s)[:2]
+
+
+def _scale_vectors(p: ClassicalParams) -> F64:
+    """Rows ``f_scale, f_limit, omega_scale, omega_limit`` (4, 3) of :func:`scale_inputs`."""
+    return np.stack([p.f_scale, p.f_limit_mps2, p.omega_scale, p.omega_limit_rad_s])
+
+
+def _scale(sv: F64, f_mps2: ArrayLike, omega_rad_s: ArrayLike) -> tuple[F64, F64, bool]:
+    """:func:`scale_inputs` with its vectors ``sv``, and whether every input was finite."""
     f = np.asarray(f_mps2, dtype=float)
     w = np.asarray(omega_rad_s, dtype=float)
-    f_s = _F_1G + np.clip(p.f_scale * (f - _F_1G), -p.f_limit_mps2, p.f_limit_mps2)
-    w_s = np.clip(p.omega_scale * w, -p.omega_limit_rad_s, p.omega_limit_rad_s)
-    return f_s, w_s
+    if f.shape[-1:] != (3,) or w.shape != f.shape:
+        raise ValueError(f"scale_inputs: f and omega must have the same shape (..., 3): {f.shape}")
+    f_s, w_s, ok = _scale_rows(_rows(f), _rows(w), sv)
+    return f_s.reshape(f.shape), w_s.reshape(w.shape), ok
+
+
+def _rows(a: F64) -> F64:
+    return np.ascontiguousarray(a.reshape(-1, 3))
+
+
+@njit(cache=True)
+def _scale_rows(f: F64, w: F64, sv: F64) -> tuple[F64, F64, bool]:
+    """``f_s = f_1g + clip(k_f (f - f_1g), +-f_lim)``, ``w_s = clip(k_w w, +-w_lim)`` per row."""
+    n = f.shape[0]
+    f_s, w_s = np.empty((n, 3)), np.empty((n, 3))
+    ok = True
+    for k in range(n):
+        for j in range(3):
+            ok = ok and math.isfinite(f[k, j]) and math.isfinite(w[k, j])
+            g1 = -GRAVITY_MPS2 if j == 2 else 0.0
+            f_s[k, j] = g1 + min(max(sv[0, j] * (f[k, j] - g1), -sv[1, j]), sv[1, j])
+            w_s[k, j] = min(max(sv[2, j] * w[k, j], -sv[3, j]), sv[3, j])
+    return f_s, w_s, ok
 
 
 def inertial_acceleration(beta_rad: ArrayLike, f_s_mps2: ArrayLike) -> F64:
     """Eq 1 with gravity removed: ``a_I = T_L(beta) f_s + (0, 0, g)`` (m/s^2), shapes (..., 3)."""
-    r = euler_to_matrix(beta_rad)
-    return np.einsum("...ij,...j->...i", r, np.asarray(f_s_mps2, dtype=float)) + _G_FIXED
+    b = np.asarray(beta_rad, dtype=float)
+    f = np.asarray(f_s_mps2, dtype=float)
+    shape = np.broadcast_shapes(b.shape, f.shape)
+    b, f = (np.broadcast_to(x, shape) for x in (b, f))
+    return _inertial_rows(_rows(b), _rows(f)).reshape(shape)
+
+
+@njit(cache=True)
+def _inertial_rows(beta: F64, f: F64) -> F64:
+    out = np.empty(f.shape)
+    for k in range(f.shape[0]):
+        phi, th, psi = beta[k, 0], beta[k, 1], beta[k, 2]
+        m = euler_matrix_entries(
+            math.cos(phi), math.sin(phi), math.cos(th), math.sin(th), math.cos(psi), math.sin(psi)
+        )
+        for i in range(3):
+            out[k, i] = m[3 * i] * f[k, 0] + m[3 * i + 1] * f[k, 1] + m[3 * i + 2] * f[k, 2]
+        out[k, 2] += GRAVITY_MPS2
+    return out
 
 
 def tilt_targets(f_s_mps2: ArrayLike) -> F64:
@@ -431,10 +478,18 @@ def tilt_targets(f_s_mps2: ArrayLike) -> F64:
     ``theta_t = asin(f_sx / g)``, ``phi_t = -asin(f_sy / (g cos theta_t))`` (module docstring).
     """
     f = np.asarray(f_s_mps2, dtype=float)
+    return _tilt_rows(_rows(f)).reshape(f.shape[:-1] + (2,))
+
+
+@njit(cache=True)
+def _tilt_rows(f: F64) -> F64:
     g = GRAVITY_MPS2
-    theta_t = np.arcsin(np.clip(f[..., 0] / g, -1.0, 1.0))
-    phi_t = -np.arcsin(np.clip(f[..., 1] / (g * np.cos(theta_t)), -1.0, 1.0))
-    return np.stack([theta_t, phi_t], axis=-1)
+    out = np.empty((f.shape[0], 2))
+    for k in range(f.shape[0]):
+        theta_t = math.asin(min(max(f[k, 0] / g, -1.0), 1.0))
+        out[k, 0] = theta_t
+        out[k, 1] = -math.asin(min(max(f[k, 1] / (g * math.cos(theta_t)), -1.0), 1.0))
+    return out
 
 
 def limit_tilt(
@@ -607,6 +662,7 @@ class ClassicalWashout:
         self.filters = filters or ClassicalFilters.build(self.params, self.dt_s)
         self._trans = _stack(self.filters.trans_d)
         self._rot = _RotationalChannels(self.filters, self.params, self.dt_s)
+        self._scale_v = _scale_vectors(self.params)
         knee = self.params.limiter_knee
         self._knee_lo = knee * limits.pos_min
         self._knee_hi = knee * limits.pos_max
@@ -618,9 +674,10 @@ class ClassicalWashout:
         w = np.asarray(sample.omega_rad_s, dtype=float)
         if f.shape != (3,) or w.shape != (3,):
             raise ValueError("CueSample.f_mps2 and omega_rad_s must have shape (3,)")
-        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(w))):
+        f_s, w_s, ok = _scale(self._scale_v, f, w)
+        if not ok:
             raise ValueError(f"ClassicalWashout: non-finite cue sample at t = {sample.t_s}")
-        return scale_inputs(self.params, f, w)
+        return f_s, w_s
 
     def _limited(self, x: F64, v: F64, a: F64) -> tuple[F64, F64, F64]:
         """Step 6 (the final limiter) on one pose or on rows of poses."""
@@ -685,10 +742,12 @@ class ClassicalWashout:
             Row ``k`` is the command of step ``k`` (for ``t_k + dt_s``) and its derivatives
             (m, rad; aircraft convention).
         """
-        f_s, w_s = scale_inputs(self.params, f_mps2, omega_rad_s)
-        if f_s.ndim != 2 or f_s.shape[1:] != (3,) or w_s.shape != f_s.shape or f_s.shape[0] < 1:
+        f = np.asarray(f_mps2, dtype=float)
+        w = np.asarray(omega_rad_s, dtype=float)
+        if f.ndim != 2 or f.shape[1:] != (3,) or w.shape != f.shape or f.shape[0] < 1:
             raise ValueError("ClassicalWashout.commands: f_mps2 and omega_rad_s must be (N, 3)")
-        if not (np.all(np.isfinite(f_s)) and np.all(np.isfinite(w_s))):
+        f_s, w_s, ok = _scale(self._scale_v, f, w)
+        if not ok:
             raise ValueError("ClassicalWashout.commands: non-finite cue samples")
         n = f_s.shape[0]
         ws, tt = w_s.tolist(), tilt_targets(f_s).tolist()
