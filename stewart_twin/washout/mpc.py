@@ -84,13 +84,14 @@ from stewart_twin.washout.qp import (
     CostWeights,
     QPBackend,
     RodRows,
-    _small_gemv,
+    bound_violation,
     box_rows,
     condensed_cost,
     constraint_points,
     input_bounds,
     jerk_cost,
     make_backend,
+    row_violation,
 )
 from stewart_twin.washout.soft_qp import solve_soft
 
@@ -1203,11 +1204,7 @@ class MPCWashout:
             plan[0::6] = cy * px - sy * py
             plan[1::6] = sy * px + cy * py
         if not soft_step:  # a relaxed plan breaks its rows by design (counted as slack)
-            v = _small_gemv(self._a_full, plan)
-            viol = max(
-                float(np.max(np.maximum(bl - v, v - bu), initial=0.0)),
-                float(np.max(np.maximum(lb - x_qp, x_qp - ub), initial=0.0)),
-            )
+            viol = max(row_violation(self._a_full, plan, bl, bu), bound_violation(x_qp, lb, ub))
             st.max_qp_violation = max(st.max_qp_violation, viol)
         self._plan = plan
         self._x_at_plan = x0.copy()

@@ -385,8 +385,28 @@ def constraint_points(n_points: int, stride: int, n_first: int = 1) -> NDArray[n
 
 def row_violation(a: F64, x: F64, lo: F64, hi: F64) -> float:
     """Largest violation of ``lo <= a x <= hi`` (0 when satisfied)."""
-    v = a @ x
-    return float(max(0.0, np.max(lo - v, initial=0.0), np.max(v - hi, initial=0.0)))
+    return _row_violation(np.ascontiguousarray(a, dtype=float), np.asarray(x, dtype=float), lo, hi)
+
+
+@njit(cache=True)
+def bound_violation(x: F64, lo: F64, hi: F64) -> float:
+    """Largest violation of ``lo <= x <= hi`` (0 when satisfied)."""
+    worst = 0.0
+    for i in range(x.shape[0]):
+        worst = max(worst, lo[i] - x[i], x[i] - hi[i])
+    return worst
+
+
+@njit(cache=True, fastmath={"reassoc"})
+def _row_violation(a: F64, x: F64, lo: F64, hi: F64) -> float:
+    # reassociated row sums: vectorised; a violation is a diagnostic, not a bit-exact value
+    worst = 0.0
+    for r in range(a.shape[0]):
+        s = 0.0
+        for c in range(a.shape[1]):
+            s += a[r, c] * x[c]
+        worst = max(worst, lo[r] - s, s - hi[r])
+    return worst
 
 
 # --------------------------------------------------------------------------------------------
@@ -464,19 +484,6 @@ def _small_gemm(a: F64, b: F64, out: F64, chunk: int = 6) -> None:
         )
     if k < m:
         np.matmul(a[k:], b, out=out[k:])
-
-
-def _small_gemv(a: F64, x: F64, chunk: int = 64) -> F64:
-    """``a @ x`` in blocks of ``chunk`` rows: one large product would go to multithreaded
-    OpenBLAS (from ``rows * cols`` of about 9000 up), with the stalls of :func:`_small_gemm`."""
-    m, n = a.shape
-    k = m - m % chunk
-    out = np.empty(m)
-    if k:
-        np.matmul(a[:k].reshape(-1, chunk, n), x, out=out[:k].reshape(-1, chunk))
-    if k < m:
-        np.matmul(a[k:], x, out=out[k:])
-    return out
 
 
 class DaqpBackend:
