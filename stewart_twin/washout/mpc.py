@@ -851,7 +851,11 @@ class MPCWashout:
         self.dt_s = float(dt_s)
         self.limits = limits
         self._neg_vel_max = -np.asarray(limits.vel_max, dtype=float)
+        self._neg_acc_max = -np.asarray(limits.acc_max, dtype=float)
         self.geometry = geometry or GEOMETRY
+        self._rod_range = tuple(
+            np.full(6, v) for v in (self.geometry.rod_min_m, self.geometry.rod_max_m)
+        )
         self.vestibular = vestibular or DEFAULT_MODEL
         self.problem = build_mpc_problem(
             self.params, self.dt_s, limits, self.geometry, self.vestibular
@@ -976,7 +980,10 @@ class MPCWashout:
             r_k[1::6] = ri[0::6]
             tr = (r_rest, r_xy, r_k)
             self._tr_mix = _YawMix(tr, np.empty_like(ri))
-            self._a_t = np.zeros_like(self._a_full)
+            buf = getattr(self.backend, "row_buffer", None)
+            self._a_t = buf(self._a_full.shape[0]) if buf is not None else None
+            if self._a_t is None:
+                self._a_t = np.zeros_like(self._a_full)
             self._box_mix = _YawMix(box_t, self._a_t[:m_box])
             self._yaw_cs: tuple[float, float] | None = None  # (cos, sin) of _a_t's box rows
             # the changing rows' constant factors, pre-multiplied the same way
@@ -1457,13 +1464,15 @@ class MPCWashout:
         st = self.stats
         lim = self.limits
         pose, vel = self._x[POS], self._x[VEL]
-        over = (lim.pos_min - pose, pose - lim.pos_max, np.abs(vel) - lim.vel_max)
-        box = float(np.max(np.concatenate((*over, np.abs(u) - lim.acc_max)), initial=0.0))
+        box = max(
+            bound_violation(pose, lim.pos_min, lim.pos_max),
+            bound_violation(vel, self._neg_vel_max, lim.vel_max),
+            bound_violation(u, self._neg_acc_max, lim.acc_max),
+        )
         st.max_box_violation = max(st.max_box_violation, box)
         ll = leg_lengths(pose, self.geometry)
         self._ll0 = ll
-        g = self.geometry
-        rod = max(g.rod_min_m - float(ll.min()), float(ll.max()) - g.rod_max_m, 0.0)
+        rod = bound_violation(ll, *self._rod_range)
         st.max_rod_violation_m = max(st.max_rod_violation_m, rod)
 
     # -- introspection -------------------------------------------------------------------------

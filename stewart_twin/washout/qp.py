@@ -528,6 +528,8 @@ class DaqpBackend:
         self.rho_soft = float(rho_soft)
         self._rinv_fixed: F64 | None = None
         self._model = None
+        self._az: F64 | None = None
+        self._row_view: F64 | None = None
 
     def reset(self) -> None:
         self._model = None
@@ -546,6 +548,19 @@ class DaqpBackend:
             r = np.linalg.cholesky(h).T
             self._rinv_fixed = np.ascontiguousarray(np.linalg.solve(r, np.eye(h.shape[0])))
         return self._rinv_fixed
+
+    def row_buffer(self, m_rows: int) -> F64 | None:
+        """Rows (m_rows, n) inside the constraint matrix that DAQP is handed (LDP mode, after
+        :meth:`row_transform`), for a caller that writes its transformed rows there; passed
+        back as ``a_dyn_t`` (with ``a_static_rows=0``) they are not copied. ``None`` if not
+        in LDP mode."""
+        if self._rinv_fixed is None:
+            return None
+        n = self._rinv_fixed.shape[0]
+        self._az = np.zeros((n + m_rows, n))
+        self._az[:n] = self._rinv_fixed
+        self._row_view = self._az[n:]
+        return self._row_view
 
     def _setup(
         self,
@@ -574,7 +589,9 @@ class DaqpBackend:
                 r = np.linalg.cholesky(h).T  # upper, h = r' r
                 self._rinv = np.ascontiguousarray(np.linalg.solve(r, np.eye(n)))
             a_t = a @ self._rinv if a_t is None or self._rinv_fixed is None else a_t
-            self._az = np.ascontiguousarray(np.vstack([self._rinv, a_t]))
+            if a_t is not self._row_view:
+                self._az = np.ascontiguousarray(np.vstack([self._rinv, a_t]))
+                self._row_view = None
             m.setup(np.eye(n), self._rinv.T @ f, self._az, bupper, blower, sense)
         else:
             m.setup(np.ascontiguousarray(h), f, np.ascontiguousarray(a), bupper, blower, sense)
@@ -605,7 +622,8 @@ class DaqpBackend:
             kw: dict[str, object] = {}
             if a_changed:
                 if self.ldp and a_dyn_t is not None:
-                    self._az[n + a_static_rows :] = a_dyn_t
+                    if a_dyn_t is not self._row_view:  # else written in place
+                        self._az[n + a_static_rows :] = a_dyn_t
                     kw["A"] = self._az  # DAQP keeps its own copy: it must be told
                 elif self.ldp:
                     _small_gemm(a[a_static_rows:], self._rinv, self._az[n + a_static_rows :])
