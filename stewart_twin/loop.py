@@ -180,7 +180,8 @@ class LegStage:
         acc = getattr(out, "acc_mps2", None)
         if acc is not None:
             vel = vel + 0.5 * self.dt_s * np.asarray(acc, dtype=float)
-        return np.clip(vel, -self.vel_limit_mps, self.vel_limit_mps)
+        lim = self.vel_limit_mps
+        return np.minimum(np.maximum(vel, -lim), lim)  # np.clip, without its dispatch cost
 
     def reset(self) -> None:
         """Re-initialise for a new run (platform parked at neutral)."""

@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from stewart_twin.core.constants import HEAD_OFFSET_AIRCRAFT_M
 from stewart_twin.core.errors import SimulationError
 from stewart_twin.core.frames import FLIP, aircraft_euler_of_world_matrix, vec_aircraft_to_world
+from stewart_twin.core.numeric import all_finite
 from stewart_twin.core.resources import MODELS_DIR
 from stewart_twin.platform.kinematics import GEOMETRY
 
@@ -205,15 +206,6 @@ def _command(
         basis, p, v, acc, jerk, e_pos, e_vel, with_acc and blend, with_jerk and blend, blend, tp, tv
     )
     return int(moving) | (2 if with_acc else 0)
-
-
-@njit(cache=True)
-def _all_finite(x: F64) -> bool:
-    """Whether every entry of the 1-D array ``x`` is finite."""
-    for v in x:
-        if not math.isfinite(v):
-            return False
-    return True
 
 
 @njit(cache=True)
@@ -585,7 +577,7 @@ class StewartTwin:
             counts = d.warning.number
             names = [mujoco.mjtWarning(i).name for i in range(len(counts)) if counts[i]]
             raise SimulationError(f"MuJoCo warning(s) at t = {d.time:.4f} s: {', '.join(names)}")
-        if not _all_finite(self._qpos):
+        if not all_finite(self._qpos):
             raise SimulationError(f"non-finite state at t = {d.time:.4f} s")
         self._warn_total = total
         mujoco.mj_forward(m, d)

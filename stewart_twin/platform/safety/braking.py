@@ -63,6 +63,17 @@ def braking_speed_entry(d: float, a_dt: float, two_a: float, inv_dt: float) -> f
 
 
 @njit(cache=True)
+def clip_to_box(x: F64, lo: F64, hi: F64) -> tuple[F64, bool]:
+    """``min(max(x, lo), hi)`` entry by entry, and whether any entry changed."""
+    out = np.empty(x.shape[0])
+    changed = False
+    for i in range(x.shape[0]):
+        out[i] = min(max(x[i], lo[i]), hi[i])
+        changed = changed or out[i] != x[i]
+    return out, changed
+
+
+@njit(cache=True)
 def box_bounds(
     lo: F64, hi: F64, v_max: F64, dv: F64, two_a: F64, inv_dt: float, d_crit: F64, x: F64, v: F64
 ) -> tuple[F64, F64, F64, F64]:

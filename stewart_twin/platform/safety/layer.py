@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from stewart_twin.core.errors import ConvergenceError
 from stewart_twin.core.limits import TABLE4, WorkspaceLimits
+from stewart_twin.core.numeric import all_finite
 from stewart_twin.cues.base import CueSample
 from stewart_twin.cues.validation import CueBounds, sample_ok
 from stewart_twin.platform.kinematics import (
@@ -76,16 +77,25 @@ class LegCommand:
     acc_mps2: F64 = field(default_factory=lambda: np.zeros(6))
 
 
+_PLAN_KINDS = (
+    "pose_pos_limit",
+    "pose_vel_limit",
+    "pose_acc_limit",
+    "rod_brake",
+    "leg_vel_limit",
+    "leg_acc_limit",
+    "unstick",
+)
+"""The interventions of the pose stage and the leg planner, in the order they are logged."""
+
+
 def _screen(cmd: PoseCommand | None) -> F64 | None:
     """The command's pose if the command is complete and finite, else ``None``."""
     try:
         pose = np.asarray(cmd.pose, dtype=float)  # type: ignore[union-attr]
-        ok = (
-            pose.shape == (6,)
-            and bool(np.isfinite(pose).all())
-            and bool(np.isfinite(np.asarray(cmd.vel, dtype=float)).all())  # type: ignore[union-attr]
-            and bool(np.isfinite(np.asarray(cmd.acc, dtype=float)).all())  # type: ignore[union-attr]
-        )
+        vel = np.asarray(cmd.vel, dtype=float).ravel()  # type: ignore[union-attr]
+        acc = np.asarray(cmd.acc, dtype=float).ravel()  # type: ignore[union-attr]
+        ok = pose.shape == (6,) and all_finite(pose) and all_finite(vel) and all_finite(acc)
     except (TypeError, ValueError, AttributeError):
         ok = False
     return pose if ok else None
@@ -232,7 +242,7 @@ class SafetyLayer:
         self._estopped = True
 
     def _flag(self, kind: str, on: bool) -> None:
-        self.log.flag(kind, on, self.t_s)
+        self.log.flags((kind,), (on,), self.t_s)
 
     # ---------------------------------------------------------------- screening
     def check_cue(self, sample: CueSample) -> bool:
@@ -336,13 +346,11 @@ class SafetyLayer:
                 pose_new = self._pose + v_pose * dt
             legs_des_vel = (legs_des - self._legs) / dt
         self._target_prev = target
-        self._flag("pose_pos_limit", pose_flags[0] or held_clipped)
-        self._flag("pose_vel_limit", pose_flags[1])
-        self._flag("pose_acc_limit", pose_flags[2])
-        self._flag("rod_brake", leg_flags[0])
-        self._flag("leg_vel_limit", leg_flags[1])
-        self._flag("leg_acc_limit", leg_flags[2])
-        self._flag("unstick", unstuck)
+        self.log.flags(
+            _PLAN_KINDS,
+            (pose_flags[0] or held_clipped, *pose_flags[1:], *leg_flags, unstuck),
+            self.t_s,
+        )
 
         v_new, changed = self.backstop.limit(self._legs, self._leg_vel, legs_des_vel)
         self._flag("leg_backstop", changed)

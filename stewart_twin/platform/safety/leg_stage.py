@@ -26,7 +26,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from stewart_twin.platform.kinematics import StewartGeometry, leg_lengths, pose_rate_jacobian
-from stewart_twin.platform.safety.braking import BoxLimiter
+from stewart_twin.platform.safety.braking import BoxLimiter, clip_to_box
 from stewart_twin.platform.safety.params import SafetyParams
 from stewart_twin.platform.safety.pose_stage import TOL
 
@@ -246,8 +246,7 @@ class LegBackstop:
 
     def clip(self, legs: F64) -> tuple[F64, bool]:
         """Last-resort position clip to the stroke minus the margin, and whether it acted."""
-        clipped = np.minimum(np.maximum(legs, self.leg_min_m), self.leg_max_m)
-        return clipped, bool((clipped != legs).any())
+        return clip_to_box(legs, self.box.lo, self.box.hi)
 
     def estop_velocity(self, v: F64) -> F64:
         """Leg velocities of the next emergency-stop step: all legs slow down together."""

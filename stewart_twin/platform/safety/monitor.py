@@ -70,6 +70,14 @@ class InterventionLog:
         else:
             self._active.discard(kind)
 
+    def flags(self, kinds: tuple[str, ...], on: tuple[bool, ...], t_s: float) -> None:
+        """:meth:`flag` for each of ``kinds`` in order; nothing to do when every one is off
+        and none was active."""
+        if not any(on) and self._active.isdisjoint(kinds):
+            return
+        for kind, k_on in zip(kinds, on, strict=True):
+            self.flag(kind, k_on, t_s)
+
     def mark(self, t_s: float, kind: str) -> None:
         """Log a non-counted event (e.g. ``park``, which also snapshots :attr:`before_park`)."""
         self.events.append((t_s, kind))

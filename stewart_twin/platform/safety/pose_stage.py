@@ -15,7 +15,12 @@ from numba import njit
 from numpy.typing import NDArray
 
 from stewart_twin.core.limits import WorkspaceLimits
-from stewart_twin.platform.safety.braking import BoxLimiter, box_bounds, braking_speed_entry
+from stewart_twin.platform.safety.braking import (
+    BoxLimiter,
+    box_bounds,
+    braking_speed_entry,
+    clip_to_box,
+)
 
 F64 = NDArray[np.float64]
 
@@ -52,8 +57,7 @@ class PoseStage:
 
     def clip(self, pose: F64) -> tuple[F64, bool]:
         """``pose`` clipped to the Table 4 box, and whether it was outside."""
-        inside = np.minimum(np.maximum(pose, self.box.lo), self.box.hi)
-        return inside, bool((pose != inside).any())
+        return clip_to_box(pose, self.box.lo, self.box.hi)
 
     def velocity(
         self, x: F64, v: F64, target_prev: F64, target: F64
