@@ -18,7 +18,8 @@ c. bare DAQP ``Model.solve`` inside the MPC (the warm-started active-set iterati
 d. the whole MPC step (reference, QP build, solve, bookkeeping), open loop on a 60 s FAA cue.
 e. closed loop per washout and FAA scenario, the whole run: ``run_closed_loop`` then
    ``timeseries.csv`` + ``metrics.json``; then again with ``cues.png`` + ``run.rrd``
-   (the one-off import of matplotlib / rerun is reported apart); with ``--parts`` one more
+   (the one-off import of matplotlib / rerun is reported apart, and so is the one-off start
+   of the compiled per-tick kernels in the fresh process); with ``--parts`` one more
    run with timers around the washout, leg stage, twin and log (us per cue period).
 f. ``stewart-twin --help`` wall time (subprocess), beside ``python -c pass``.
 
@@ -166,12 +167,27 @@ def sec_mpc(seconds: float) -> dict:
     }
 
 
+def _kernel_startup() -> float:
+    """The one-off start of the compiled kernels in a fresh process (numba's first dispatch:
+    about a second, paid once per process, like an import), s; 0 for a tree without them."""
+    try:
+        from stewart_twin.core.numeric import all_finite
+    except ImportError:
+        return 0.0
+    import numpy as np
+
+    t0 = time.perf_counter()
+    all_finite(np.zeros(1))
+    return time.perf_counter() - t0
+
+
 def sec_loop(scenario: str, washout: str, out: Path) -> dict:
     from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
     from stewart_twin.loop import run_closed_loop
     from stewart_twin.viz import outputs
 
     cues = scenario_cues(resolve_scenario(scenario), dt_s=DT)
+    kernel_start_s = _kernel_startup()
     t0, c0 = time.perf_counter(), time.thread_time()
     res = run_closed_loop(cues, washout)
     t1 = time.perf_counter()
@@ -193,6 +209,7 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
         "loop_s": t1 - t0,
         "outputs_min_s": t2 - t1,
         "viz_import_s": t3 - t2,
+        "kernel_start_s": kernel_start_s,
         "outputs_all_s": t4 - t3,
         "rtf_min": dur / (t2 - t0),
         "rtf_min_cpu": dur / (c2 - c0),
@@ -377,9 +394,9 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
         )
         rows.append(
             (
-                f"{wo:9s} {sc:15s} outputs share csv+json | +png+rrd | viz import s",
+                f"{wo:9s} {sc:15s} outputs share csv+json | +png+rrd | viz import s | jit start s",
                 f"{100 * r['outputs_min_frac']:.1f} % | {100 * r['outputs_all_frac']:.1f} % | "
-                f"{r['viz_import_s']:.2f}",
+                f"{r['viz_import_s']:.2f} | {r.get('kernel_start_s', 0.0):.2f}",
             )
         )
         if "parts_us_per_period" in r:

@@ -618,6 +618,15 @@ def _yaw_mix_rows(
 
 
 @njit(cache=True)
+def _put_diag_blocks(a: F64, row0: int, blocks: F64) -> None:
+    """``a[row0 + 6 j + i, 6 j + k] = blocks[j, i, k]``: block j on move j's columns."""
+    for j in range(blocks.shape[0]):
+        for i in range(6):
+            for k in range(6):
+                a[row0 + 6 * j + i, 6 * j + k] = blocks[j, i, k]
+
+
+@njit(cache=True)
 def _brake_seconds(
     jac: F64, vbar: F64, acc_max: F64, leg_vel_max: float, rod_brake_acc: float, dt_s: float
 ) -> F64:
@@ -927,12 +936,9 @@ class MPCWashout:
             nxt = np.minimum(self._la_pt + 1, pts.size - 1)
             prv = np.maximum(self._la_pt - 1, 0)
             self._la_fd = (prv, nxt, 1.0 / (t_rod[nxt] - t_rod[prv]))
-            # (row, column) of the diagonal 6 x 6 block of each move in _a_full
-            blk = np.arange(n_la)[:, None, None] * 6
-            i6 = np.arange(6)
+            # first rows of the two groups: move j's 6 x 6 block sits at rows 6 j, columns 6 j
             m4 = m_box + m_brk + m_rod + m_lv
-            self._la_idx = (m4 + blk + i6[:, None], blk + i6)
-            self._lf_idx = (m4 + m_la + blk + i6[:, None], blk + i6)
+            self._la_row0, self._lf_row0 = m4, m4 + m_la
         self._a_full[:m_box] = p.box.a
         self._m_brk = m_brk
         self._m_box = m_box
@@ -1314,8 +1320,8 @@ class MPCWashout:
             bl_list.append(-vmax - off_vel[: self._m_lv])
             bu_list.append(vmax - off_vel[: self._m_lv])
         if self._m_la:
-            self._a_full[self._la_idx] = jac_la
-            amax = np.full(self._m_la, prm.leg_acc_max_mps2 if not recover else 1e9)
+            _put_diag_blocks(self._a_full, self._la_row0, jac_la)
+            amax = prm.leg_acc_max_mps2 if not recover else 1e9
             drift = self._leg_acc_drift(jac, vbar)
             bl_list.append(-amax - drift)
             bu_list.append(amax - drift)
@@ -1323,7 +1329,7 @@ class MPCWashout:
             # in kN: entries of the order of the other rows' (solver tolerances, slack price)
             f_map, f_static = leg_force_map(pbar[self._la_pt], jac_la, self.payload)
             self._lf_map = f_map * 1e-3
-            self._a_full[self._lf_idx] = self._lf_map
+            _put_diag_blocks(self._a_full, self._lf_row0, self._lf_map)
             fmax = prm.leg_force_max_n * 1e-3 if not recover else 1e9
             f0 = f_static.ravel() * 1e-3
             bl_list.append(-fmax - f0)
