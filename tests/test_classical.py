@@ -498,3 +498,32 @@ def test_step_implements_the_discrete_filters_in_the_linear_regime():
         vel[:, 5], y[1:, 1] - rot.d[1, 0] * (u[1:] - u[:-1]), rtol=0, atol=1e-12
     )
     assert np.max(np.abs(pose[:, [0, 1, 3, 4]])) < 1e-12  # no cross-talk
+
+
+def test_input_kernels_against_their_formulas() -> None:
+    """Step 1, eq 1 and the tilt targets (compiled row kernels) against the formulas in numpy,
+    one sample and a batch alike."""
+    from stewart_twin.core.frames import euler_to_matrix
+    from stewart_twin.washout.classical import inertial_acceleration, scale_inputs, tilt_targets
+
+    rng = np.random.default_rng(9)
+    f = F1G + rng.normal(size=(30, 3)) * 4.0
+    w = rng.normal(size=(30, 3))
+    beta = rng.uniform(-0.3, 0.3, (30, 3))
+    p = ClassicalParams(f_scale_x=0.7, omega_scale_pitch=0.5)
+    f_s, w_s = scale_inputs(p, f, w)
+    np.testing.assert_allclose(
+        f_s, F1G + np.clip(p.f_scale * (f - F1G), -p.f_limit_mps2, p.f_limit_mps2), atol=1e-15
+    )
+    np.testing.assert_allclose(
+        w_s, np.clip(p.omega_scale * w, -p.omega_limit_rad_s, p.omega_limit_rad_s), atol=1e-15
+    )
+    a_i = inertial_acceleration(beta, f_s)
+    ref = np.einsum("kij,kj->ki", euler_to_matrix(beta), f_s) + np.array([0.0, 0.0, G])
+    np.testing.assert_allclose(a_i, ref, atol=1e-12)
+    assert np.array_equal(inertial_acceleration(beta[3], f_s[3]), a_i[3])
+    tt = tilt_targets(f_s)
+    theta = np.arcsin(np.clip(f_s[:, 0] / G, -1.0, 1.0))
+    phi = -np.arcsin(np.clip(f_s[:, 1] / (G * np.cos(theta)), -1.0, 1.0))
+    np.testing.assert_allclose(tt, np.column_stack([theta, phi]), atol=1e-14)
+    assert np.array_equal(tilt_targets(f_s[4]), tt[4])

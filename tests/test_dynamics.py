@@ -159,3 +159,18 @@ def test_payload_params_reject_bad_values():
         PayloadParams(inertia_kgm2=(1.0, -1.0, 1.0))
     with pytest.raises(ValueError, match="PayloadParams.leg_force_max_n"):
         PayloadParams(leg_force_max_n=float("nan"))
+
+
+def test_force_map_elimination_matches_lapack() -> None:
+    """The compiled 6 x 6 elimination gives LAPACK's J^-T [M | G] (and raises when singular)."""
+    rng = np.random.default_rng(11)
+    poses = rng.uniform(-1.0, 1.0, (40, 6)) * np.array([0.4, 0.4, 0.3, 0.3, 0.3, 0.4])
+    _l, jac = lengths_and_jacobian(poses)
+    f_map, f_static = leg_force_map(poses, jac)
+    m_q, g_q = mass_matrix_and_weight(poses)
+    for k in range(len(poses)):
+        ref = np.linalg.solve(jac[k].T, np.column_stack([m_q[k], g_q[k]]))
+        np.testing.assert_allclose(f_map[k], ref[:, :6], rtol=1e-11, atol=1e-8)
+        np.testing.assert_allclose(f_static[k], ref[:, 6], rtol=1e-11, atol=1e-8)
+    with pytest.raises(np.linalg.LinAlgError):
+        leg_force_map(np.zeros((1, 6)), np.zeros((1, 6, 6)))

@@ -19,6 +19,7 @@ from stewart_twin.platform.kinematics import (
     inverse_jacobian,
     leg_lengths,
     leg_vectors,
+    lengths_and_jacobian,
     pose_rate_jacobian,
     pose_to_world,
     single_axis_reach,
@@ -222,3 +223,14 @@ def test_check_workspace_flags_rods_and_table4():
     assert not yaw.ok and yaw.table4_violations[5] and not yaw.rod_violations.any()
     with pytest.raises(ValueError, match="rod_margin_m"):
         check_workspace(np.zeros(6), rod_margin_m=0.31)
+
+
+def test_one_pose_has_the_bits_of_a_batch() -> None:
+    """One compiled IK serves single poses and batches: the same bits either way."""
+    rng = np.random.default_rng(5)
+    poses = rng.uniform(-0.3, 0.3, (25, 6))
+    lengths, jac = lengths_and_jacobian(poses)
+    for k, p in enumerate(poses):
+        assert np.array_equal(leg_lengths(p), lengths[k])
+        assert np.array_equal(pose_rate_jacobian(p), jac[k])
+    assert np.array_equal(leg_lengths(poses.reshape(5, 5, 6)).reshape(25, 6), lengths)

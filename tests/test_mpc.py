@@ -11,7 +11,12 @@ import pytest
 from stewart_twin.core.limits import TABLE4
 from stewart_twin.cues.base import CueSample
 from stewart_twin.perception.vestibular import DEFAULT_MODEL, TABLE1, TILT_MATRIX
-from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths, pose_rate_jacobian
+from stewart_twin.platform.kinematics import (
+    GEOMETRY,
+    leg_lengths,
+    lengths_and_jacobian,
+    pose_rate_jacobian,
+)
 from stewart_twin.washout.base import Washout
 from stewart_twin.washout.mpc import ONE_G_MPS2, MPCParams, MPCWashout
 from stewart_twin.washout.platform_model import (
@@ -22,7 +27,13 @@ from stewart_twin.washout.platform_model import (
     platform_vestibular_model,
     simulate,
 )
-from stewart_twin.washout.qp import DaqpBackend, QPResult, RodRows
+from stewart_twin.washout.qp import (
+    DaqpBackend,
+    QPResult,
+    RodRows,
+    bound_violation,
+    row_violation,
+)
 
 DT = 0.01
 
@@ -119,6 +130,39 @@ def test_rod_rows_match_exact_ik_to_first_order() -> None:
         e[i] = 1e-6
         fd = (leg_lengths(p + e) - leg_lengths(p - e)) / 2e-6
         assert np.allclose(jac[:, i], fd, atol=1e-7)
+
+
+def test_envelope_rows_against_their_formulas() -> None:
+    """The compiled stopping-envelope rows: ``J_k (P_k + c_k V_k)``, ``J_k V_k`` and the offsets
+    ``lbar + J (Px x0 - pbar) + c J (Vx x0)`` as products in numpy; and the realised-violation
+    kernels against their definitions."""
+    mpc = MPCWashout(MPCParams())
+    rods: RodRows = mpc.problem.rods
+    rng = np.random.default_rng(8)
+    x0 = rng.normal(size=24) * 0.05
+    moves = rng.standard_normal(mpc.problem.pred.n_u) * 0.3
+    pbar = rods.linearisation_poses(x0, moves)
+    brake = rng.uniform(0.0, 0.3, len(pbar))
+    lbar, jac = lengths_and_jacobian(pbar)
+    a, lo, hi, a_vel, off_vel = rods.envelope_rows(x0, pbar, brake)
+    c6 = np.repeat(brake, 6)
+    ref_vel = np.matmul(jac, rods.v).reshape(-1, a.shape[1])
+    np.testing.assert_allclose(a_vel, ref_vel, atol=1e-13)
+    ref_a = np.matmul(jac, rods.p).reshape(-1, a.shape[1]) + c6[:, None] * ref_vel
+    np.testing.assert_allclose(a, ref_a, atol=1e-13)
+    ref_off_vel = np.einsum("kij,kj->ki", jac, rods.vx @ x0).ravel()
+    ref_off = (lbar + np.einsum("kij,kj->ki", jac, rods.px @ x0 - pbar)).ravel() + c6 * ref_off_vel
+    np.testing.assert_allclose(off_vel, ref_off_vel, atol=1e-13)
+    np.testing.assert_allclose(lo, rods.lo - ref_off, atol=1e-13)
+    np.testing.assert_allclose(hi, rods.hi - ref_off, atol=1e-13)
+    v = a @ moves
+    lo_v, hi_v = v - 1e-3, v + 2e-3
+    lo_v[7] = v[7] + 0.25  # one row violated from below by 0.25
+    assert row_violation(a, moves, lo_v, hi_v) == pytest.approx(0.25, abs=1e-12)
+    assert row_violation(a, moves, v - 1.0, v + 1.0) == 0.0
+    x = np.array([0.0, 2.0, -3.0])
+    assert bound_violation(x, -np.ones(3), np.ones(3)) == 2.0
+    assert bound_violation(x, -np.full(3, 5.0), np.full(3, 5.0)) == 0.0
 
 
 # ------------------------------------------------------------------------------------------
@@ -655,7 +699,6 @@ def test_leg_acceleration_rows_carry_the_jacobian_rate_term() -> None:
     derivative of ``l(p + v t)``); the rows' estimate from the Jacobians at the neighbouring
     rod points of a straight trajectory matches it (central difference over the points'
     spacing: up to 0.15 s)."""
-    from stewart_twin.platform.kinematics import lengths_and_jacobian
 
     mpc = MPCWashout()
     t_rod = mpc.problem.pred.grid.times_s[mpc.problem.rods.points]

@@ -523,3 +523,32 @@ def test_parks_from_rest_against_a_wall(axis, sign):
     # the ramp is sub-threshold from where the platform was (rotations: rate thresholds)
     assert np.all(np.abs(v[:, 3:]) <= 0.5 * TABLE1.omega_rad_s * 1.05 + 1e-9)
     assert layer.counters["none_cmd"] == 0  # commands are not expected while parking
+
+
+def test_intervention_flags_in_one_call_equal_flag_by_flag() -> None:
+    """InterventionLog.flags (with its quiet shortcut) keeps the counts, steps and onset events
+    that flag() one kind at a time gives."""
+    from stewart_twin.platform.safety.monitor import InterventionLog
+
+    rng = np.random.default_rng(3)
+    kinds = COUNTER_KINDS[:7]
+    one, many = InterventionLog(), InterventionLog()
+    for k in range(400):
+        on = tuple(bool(v) for v in rng.random(len(kinds)) < (0.3 if k % 50 < 10 else 0.0))
+        for kind, v in zip(kinds, on, strict=True):
+            one.flag(kind, v, k * 0.01)
+        many.flags(kinds, on, k * 0.01)
+    assert one.events and one.events == many.events
+    assert one.counters == many.counters and one.steps_active == many.steps_active
+    assert one.steps_any == many.steps_any
+
+
+def test_clip_to_box_reports_a_change() -> None:
+    from stewart_twin.platform.safety.braking import clip_to_box
+
+    lo, hi = -np.ones(6), np.ones(6)
+    x = np.array([0.5, -2.0, 1.0, 3.0, -1.0, 0.0])
+    out, changed = clip_to_box(x, lo, hi)
+    assert changed and np.array_equal(out, np.clip(x, lo, hi))
+    out, changed = clip_to_box(np.clip(x, lo, hi), lo, hi)
+    assert not changed

@@ -353,3 +353,35 @@ def test_head_offset_is_configurable():
     assert np.max(np.abs(arrays(rs, "head_f_mps2") - ana)) < 0.1
     with pytest.raises(ValueError, match="head_offset_m"):
         StewartTwin(head_offset_m=[0.0, np.nan, 1.0])
+
+
+def test_reading_matches_mujocos_fields() -> None:
+    """The compiled reading against MuJoCo's arrays converted in numpy: pose from the platform
+    frame (frames' batch Euler formula), legs, IMU in aircraft axes, forces, chain gap."""
+    from stewart_twin.core.frames import FLIP, matrix_to_euler
+
+    tw = StewartTwin()
+    rng = np.random.default_rng(2)
+    pose = np.array([0.1, -0.05, 0.04, 0.05, -0.03, 0.08])
+    tw.set_leg_commands(leg_lengths(pose), rng.normal(size=6) * 0.05)
+    r = tw.step(30)
+    m, d = tw.model, tw.data
+    plat = m.body("platform").id
+    r_air = FLIP @ d.xmat[plat].reshape(3, 3) @ FLIP
+    euler = matrix_to_euler(r_air[None])[0]
+    x = d.xpos[plat]
+    np.testing.assert_allclose(r.pose[:3], [x[0], -x[1], tw._neutral_z - x[2]], atol=1e-15)
+    np.testing.assert_allclose(r.pose[3:], euler, atol=1e-14)
+    acc = d.sensordata[m.sensor("head_accel").adr[0] :][:3]
+    gyro = d.sensordata[m.sensor("head_gyro").adr[0] :][:3]
+    np.testing.assert_array_equal(r.head_f_mps2, FLIP @ acc)
+    np.testing.assert_array_equal(r.head_omega_rad_s, FLIP @ gyro)
+    slide = [m.joint(f"leg_{i}_slide") for i in range(1, 7)]
+    np.testing.assert_array_equal(r.leg_lengths_m, [d.qpos[j.qposadr[0]] for j in slide])
+    np.testing.assert_array_equal(r.leg_vel_mps, [d.qvel[j.dofadr[0]] for j in slide])
+    ids = [m.actuator(f"leg_{i}").id for i in range(1, 7)]
+    np.testing.assert_array_equal(r.actuator_force_n, d.actuator_force[ids])
+    tips = [d.site_xpos[m.site(f"leg_{i}_tip").id] for i in range(1, 7)]
+    joints = [d.site_xpos[m.site(f"platform_joint_{i}").id] for i in range(1, 7)]
+    gap = max(np.linalg.norm(a - b) for a, b in zip(tips, joints, strict=True))
+    assert r.constraint_violation_m == pytest.approx(gap, rel=1e-12, abs=1e-18)
