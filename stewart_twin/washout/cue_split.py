@@ -19,6 +19,7 @@ present cue sustained.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 F64 = NDArray[np.float64]
@@ -86,10 +87,39 @@ class CueSplit:
         if not self.active:
             self.sustained = cue
             return cue
-        self._lp += self._g_lp * (cue - self._lp)
-        self._hp_lp += self._g_hp * (cue - self._hp_lp)
-        hp = cue - self._hp_lp
-        self._ms += self._g_ms * (hp * hp - self._ms)
-        g = 1.0 / (1.0 + self._ms * self._inv_r0sq)
-        self.sustained = self._lp + g * (cue - self._lp)
+        self.sustained = _split_step(
+            np.asarray(cue, dtype=float),
+            self._lp,
+            self._hp_lp,
+            self._ms,
+            self._g_lp,
+            self._g_hp,
+            self._g_ms,
+            self._inv_r0sq,
+        )
         return self.sustained
+
+
+@njit(cache=True)
+def _split_step(
+    cue: F64,
+    lp: F64,
+    hp_lp: F64,
+    ms: F64,
+    g_lp: F64,
+    g_hp: float,
+    g_ms: float,
+    inv_r0sq: F64,
+) -> F64:
+    """One update of :class:`CueSplit`'s filters in place (``lp``, ``hp_lp``, ``ms``): the
+    sustained low-pass, the roughness high-pass and mean square, and the blend
+    ``lp + (cue - lp) / (1 + ms / r0^2)``; returns the sustained part."""
+    out = np.empty(cue.shape[0])
+    for i in range(cue.shape[0]):
+        lp[i] += g_lp[i] * (cue[i] - lp[i])
+        hp_lp[i] += g_hp * (cue[i] - hp_lp[i])
+        hp = cue[i] - hp_lp[i]
+        ms[i] += g_ms * (hp * hp - ms[i])
+        g = 1.0 / (1.0 + ms[i] * inv_r0sq[i])
+        out[i] = lp[i] + g * (cue[i] - lp[i])
+    return out
