@@ -113,8 +113,9 @@ def timeseries_csv(result: RunResult) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(TIMESERIES_COLUMNS)
-    for row in timeseries_array(result):
-        w.writerow([repr(float(v)) for v in row])
+    # Python floats' repr (tolist converts), which csv never needs to quote
+    rows = timeseries_array(result).tolist()
+    buf.write("".join(",".join(map(repr, row)) + "\n" for row in rows))
     return buf.getvalue()
 
 
