@@ -137,6 +137,7 @@ def aircraft_euler_of_world_matrix(r_world: Any) -> tuple[float, float, float]:
     return euler_from_entries(r_world[0], -r_world[3], -r_world[6], r_world[7], r_world[8])
 
 
+@register_jitable
 def _euler_rate_terms(phi: float, theta: float) -> tuple[float, float, float, float, float, float]:
     """Non-trivial entries of T_S: ``sf st / ct, cf st / ct, cf, sf, sf / ct, cf / ct``."""
     ct = math.cos(theta)
@@ -167,8 +168,10 @@ def euler_rate_matrix(euler_rad: ArrayLike) -> NDArray[np.float64]:
     return np.array([[1.0, a, b], [0.0, cf, -sf], [0.0, c, d]])
 
 
+@register_jitable
 def euler_rates(euler_rad: ArrayLike, omega_rad_s: ArrayLike) -> tuple[float, float, float]:
-    """``T_S(euler) @ omega`` for one attitude, in Python floats (no array overhead).
+    """``T_S(euler) @ omega`` for one attitude, in Python floats (no array overhead; also
+    inside compiled kernels).
 
     The same guarded T_S as :func:`euler_rate_matrix`, for per-sample recursions.
 
@@ -185,7 +188,7 @@ def euler_rates(euler_rad: ArrayLike, omega_rad_s: ArrayLike) -> tuple[float, fl
         Euler rates ``(phi_dot, theta_dot, psi_dot)`` (rad/s).
     """
     a, b, cf, sf, c, d = _euler_rate_terms(float(euler_rad[0]), float(euler_rad[1]))
-    p, q, r = omega_rad_s
+    p, q, r = omega_rad_s[0], omega_rad_s[1], omega_rad_s[2]
     return p + a * q + b * r, cf * q - sf * r, c * q + d * r
 
 

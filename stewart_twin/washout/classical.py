@@ -78,6 +78,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 from numba import njit
+from numba.extending import register_jitable
 from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.frames import GRAVITY_MPS2, euler_matrix_entries, euler_rates
@@ -492,6 +493,7 @@ def _tilt_rows(f: F64) -> F64:
     return out
 
 
+@register_jitable
 def limit_tilt(
     angle_old: float,
     rate_old: float,
@@ -565,66 +567,89 @@ def _filter_record(sysd: DiscreteStateSpace, u: F64) -> F64:
 
 
 class _RotationalChannels:
-    """Steps 2 (``T_S``), 4 and 5 of the module docstring for one period, in Python floats.
+    """Steps 2 (``T_S``), 4 and 5 of the module docstring for one period, compiled.
 
     The platform attitude feeds back through ``T_S``, so this part is a recursion in the batch
-    path as well; floats, because per-sample numpy calls on 2-vectors cost more than the
-    arithmetic. The state is a list ``[x_roll, x_pitch, x_yaw, x_tilt_x, x_tilt_y]`` of 2-lists.
+    path as well: one kernel call per sample in both paths. The state is a (5, 2) array: the
+    roll, pitch and yaw filters, then eq 7's x and y tilt filters.
     """
 
     def __init__(self, filters: ClassicalFilters, p: ClassicalParams, dt_s: float) -> None:
         self._rot_d = filters.rot_d
-        self._rot = [
-            (s.a.tolist(), s.b[:, 0].tolist(), s.c.tolist(), s.d[:, 0].tolist())
-            for s in filters.rot_d
-        ]
-        self._tilt = [(s.a.tolist(), s.b[:, 0].tolist()) for s in filters.tilt_d]
-        # eq 7's x drives the pitch tilt, its y the roll tilt
-        self._rate = (p.tilt_rate_limit_pitch_rad_s, p.tilt_rate_limit_roll_rad_s)
-        self._acc = (p.tilt_acc_limit_pitch_rad_s2, p.tilt_acc_limit_roll_rad_s2)
-        self._dt = dt_s
+        rot, tilt = filters.rot_d, filters.tilt_d
+        self._coef = (
+            np.stack([s.a for s in rot]),
+            np.stack([s.b[:, 0] for s in rot]),
+            np.stack([s.c for s in rot]),
+            np.stack([s.d[:, 0] for s in rot]),
+            np.stack([s.a for s in tilt]),
+            np.stack([s.b[:, 0] for s in tilt]),
+            # eq 7's x drives the pitch tilt, its y the roll tilt
+            np.array([p.tilt_rate_limit_pitch_rad_s, p.tilt_rate_limit_roll_rad_s]),
+            np.array([p.tilt_acc_limit_pitch_rad_s2, p.tilt_acc_limit_roll_rad_s2]),
+            float(dt_s),
+        )
 
-    def initial_state(self, w_s: ArrayLike) -> list[list[float]]:
+    def initial_state(self, w_s: ArrayLike) -> F64:
         """Reset: rotational filters adapted to ``w_s`` at the neutral attitude, tilt at rest."""
-        er = euler_rates(np.zeros(3), w_s)
-        rot = [self._rot_d[j].steady_state([er[j]]).tolist() for j in range(3)]
-        return rot + [[0.0, 0.0], [0.0, 0.0]]
+        er = euler_rates(np.zeros(3), np.asarray(w_s, dtype=float))
+        state = np.zeros((5, 2))
+        for j in range(3):
+            state[j] = self._rot_d[j].steady_state([er[j]])
+        return state
 
-    def step(
-        self, state: list[list[float]], beta: ArrayLike, w_s: ArrayLike, tilt_t: ArrayLike
-    ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """Advance ``state`` one period; return the raw attitude (rad) and rate (rad/s).
+    def step(self, state: F64, beta: F64, w_s: F64, tilt_t: F64) -> tuple[F64, F64]:
+        """Advance ``state`` one period; return the raw attitude (rad) and rate (rad/s) (3,).
 
         ``beta`` is the platform's (limited) attitude, ``w_s`` the scaled body rates and
         ``tilt_t`` the :func:`tilt_targets` of this sample.
         """
-        er = euler_rates(beta, w_s)
-        ang = [0.0, 0.0, 0.0]
-        rate = [0.0, 0.0, 0.0]
-        for j in range(3):
-            a, b, c, d = self._rot[j]
-            x0, x1 = state[j]
-            u = er[j]
-            n0 = a[0][0] * x0 + a[0][1] * x1 + b[0] * u
-            n1 = a[1][0] * x0 + a[1][1] * x1 + b[1] * u
-            state[j] = [n0, n1]
-            ang[j] = c[0][0] * n0 + c[0][1] * n1 + d[0] * u
-            rate[j] = c[1][0] * n0 + c[1][1] * n1 + d[1] * u
-        tilt = []
-        for j in range(2):
-            a, b = self._tilt[j]
-            o0, o1 = state[3 + j]
-            u = float(tilt_t[j])
-            new0 = a[0][0] * o0 + a[0][1] * o1 + b[0] * u
-            new1 = a[1][0] * o0 + a[1][1] * o1 + b[1] * u
-            new = limit_tilt(o0, o1, new0, new1, self._rate[j], self._acc[j], self._dt)
-            state[3 + j] = list(new)
-            tilt.append(new)
-        (pitch_t, pitch_tr), (roll_t, roll_tr) = tilt
-        return (
-            (ang[0] + roll_t, ang[1] + pitch_t, ang[2]),
-            (rate[0] + roll_tr, rate[1] + pitch_tr, rate[2]),
-        )
+        return _rotational_step(state, beta, w_s, tilt_t, *self._coef)
+
+
+@njit(cache=True)
+def _rotational_step(
+    state: F64,
+    beta: F64,
+    w_s: F64,
+    tilt_t: F64,
+    rot_a: F64,
+    rot_b: F64,
+    rot_c: F64,
+    rot_d: F64,
+    tilt_a: F64,
+    tilt_b: F64,
+    rate_limit: F64,
+    acc_limit: F64,
+    dt_s: float,
+) -> tuple[F64, F64]:
+    """:meth:`_RotationalChannels.step`: the Euler rates through the three rotational
+    high-passes (angle and rate outputs), the tilt targets through eq 7 and step 5's limiter,
+    tilt added to roll and pitch."""
+    er = euler_rates(beta, w_s)
+    ang = np.empty(3)
+    rate = np.empty(3)
+    for j in range(3):
+        a, b, c, d = rot_a[j], rot_b[j], rot_c[j], rot_d[j]
+        x0, x1 = state[j, 0], state[j, 1]
+        u = er[j]
+        n0 = a[0, 0] * x0 + a[0, 1] * x1 + b[0] * u
+        n1 = a[1, 0] * x0 + a[1, 1] * x1 + b[1] * u
+        state[j, 0], state[j, 1] = n0, n1
+        ang[j] = c[0, 0] * n0 + c[0, 1] * n1 + d[0] * u
+        rate[j] = c[1, 0] * n0 + c[1, 1] * n1 + d[1] * u
+    for j in range(2):
+        a, b = tilt_a[j], tilt_b[j]
+        o0, o1 = state[3 + j, 0], state[3 + j, 1]
+        u = tilt_t[j]
+        new0 = a[0, 0] * o0 + a[0, 1] * o1 + b[0] * u
+        new1 = a[1, 0] * o0 + a[1, 1] * o1 + b[1] * u
+        t, tr = limit_tilt(o0, o1, new0, new1, rate_limit[j], acc_limit[j], dt_s)
+        state[3 + j, 0], state[3 + j, 1] = t, tr
+        # x (j = 0) is the pitch tilt, y (j = 1) the roll tilt
+        ang[1 - j] += t
+        rate[1 - j] += tr
+    return ang, rate
 
 
 class ClassicalWashout:
@@ -712,8 +737,7 @@ class ClassicalWashout:
         tr = self._trans
         self._xt = tr.a @ self._xt + tr.b @ a_i
         yt = tr.c @ self._xt + tr.d @ a_i
-        ang, rate = self._rot.step(self._rot_state, beta, w_s, tilt_targets(f_s))
-        rate_v = np.array(rate)
+        ang, rate_v = self._rot.step(self._rot_state, beta, w_s, tilt_targets(f_s))
         ang_acc = (rate_v - self._rate_prev) / self.dt_s
         self._rate_prev = rate_v
         x = np.concatenate([yt[0::3], ang])
@@ -750,24 +774,24 @@ class ClassicalWashout:
         if not ok:
             raise ValueError("ClassicalWashout.commands: non-finite cue samples")
         n = f_s.shape[0]
-        ws, tt = w_s.tolist(), tilt_targets(f_s).tolist()
+        tt = tilt_targets(f_s)
         ang = np.empty((n, 3))
         rate = np.empty((n, 3))
         beta = np.zeros((n + 1, 3))  # beta[k]: the limited attitude step k sees (0 at reset)
-        lo, hi = self._knee_lo[3:].tolist(), self._knee_hi[3:].tolist()
+        lo, hi = self._knee_lo[3:], self._knee_hi[3:]
         lim = self.limits
-        state = self._rot.initial_state(ws[0])
-        b = (0.0, 0.0, 0.0)
+        state = self._rot.initial_state(w_s[0])
+        b = np.zeros(3)
+        z = np.zeros(3)
         for k in range(n):
-            a_k, r_k = self._rot.step(state, b, ws[k], tt[k])
+            a_k, r_k = self._rot.step(state, b, w_s[k], tt[k])
             ang[k], rate[k] = a_k, r_k
-            if all(lo[j] <= a_k[j] <= hi[j] for j in range(3)):
+            if np.all(a_k >= lo) and np.all(a_k <= hi):
                 b = a_k
             else:
-                z = np.zeros(3)
                 b = soft_limit(
-                    np.array(a_k), z, z, lim.pos_min[3:], lim.pos_max[3:], self.params.limiter_knee
-                )[0].tolist()
+                    a_k, z, z, lim.pos_min[3:], lim.pos_max[3:], self.params.limiter_knee
+                )[0]
             beta[k + 1] = b
         a_i = inertial_acceleration(beta[:-1], f_s)
         trans = np.stack(
