@@ -674,13 +674,26 @@ def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
     return tuple(np.ascontiguousarray(m @ t) for t in tr)  # type: ignore[return-value]
 
 
+@njit(cache=True)
 def _rot_xy(v: F64, angle: float) -> F64:
     """Copy of ``v`` with its first two components rotated by ``angle`` about z (rad)."""
     c, s = math.cos(angle), math.sin(angle)
-    out = np.array(v, dtype=float)
+    out = v.copy()
     out[0] = c * v[0] - s * v[1]
     out[1] = s * v[0] + c * v[1]
     return out
+
+
+@njit(cache=True)
+def _scaled_xy_bounds(lb: F64, ub: F64, k: float) -> tuple[F64, F64]:
+    """Copies of the input bounds with their x and y entries (every 6th from 0 and 1) times
+    ``k``."""
+    lo, hi = lb.copy(), ub.copy()
+    for i in range(0, lo.shape[0], 6):
+        for j in (i, i + 1):
+            lo[j] *= k
+            hi[j] *= k
+    return lo, hi
 
 
 def cue_deviation(f_mps2: ArrayLike, omega_rad_s: ArrayLike) -> F64:
@@ -1087,7 +1100,7 @@ class MPCWashout:
         if u is None:
             u = self._fallback()
         x = self._x
-        u = np.clip(u, self.problem.lb[:6], self.problem.ub[:6])
+        u = np.minimum(np.maximum(u, self.problem.lb[:6]), self.problem.ub[:6])  # np.clip
         if self.params.yaw_frame:
             # The platform translates by u (fixed frame); the head feels it in the yawed frame.
             u_head = _rot_xy(u, -x[5])
@@ -1173,12 +1186,7 @@ class MPCWashout:
             a_qp = self._rotated_rows(cy, sy)
         if yaw:
             # |u'| bounds that keep the rotated fixed-frame components within Table 4.
-            k = 1.0 / (abs(cy) + abs(sy))
-            lb, ub = p.lb.copy(), p.ub.copy()
-            lb[0::6] *= k
-            lb[1::6] *= k
-            ub[0::6] *= k
-            ub[1::6] *= k
+            lb, ub = _scaled_xy_bounds(p.lb, p.ub, 1.0 / (abs(cy) + abs(sy)))
             n_static = 0
         a_t = self._transformed_rows(cy, sy) if pre_t else None
         res = self.backend.solve(self._h, f, a_qp, bl, bu, lb, ub, a_changed, n_static, a_dyn_t=a_t)
