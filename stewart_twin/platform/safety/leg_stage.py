@@ -97,15 +97,8 @@ class LegPlanner:
         self._vmax = _PLAN_HEADROOM * params.leg_vel_max_mps
         self._dvmax = _PLAN_HEADROOM * (params.leg_acc_max_mps2 * dt_s)
         self._s_grid = np.linspace(-1.0, 1.0, 49)[:, None]  # 1/24 steps
+        self._cond_args = (inv_acc, self._a_rod, dt_s, self._lo, self._hi, self._vmax, self._dvmax)
         self._neutral_legs = neutral_legs
-
-    def _ok_rod(self, g: F64, lv: F64) -> NDArray[np.bool_]:
-        """Every leg ends its planned stop inside the band, or moves back inwards."""
-        # a leg already inside the planning band (between the margin and half of it) may
-        # always move back inwards; without that, a platform that came to rest in the band
-        # (the linear plan missed some curvature) could find no admissible velocity at all
-        # and stay stuck there, never parking
-        return (((g >= self._lo) | (lv >= 0.0)) & ((g <= self._hi) | (lv <= 0.0))).all(axis=-1)
 
     def limit(
         self,
@@ -153,13 +146,11 @@ class LegPlanner:
         """
         dt, inv_dt = self.dt_s, self._inv_dt
         inv_a4, a_rod = self._inv_a4, self._a_rod
-        vmax, dvmax = self._vmax, self._dvmax
-        f_rod, f_vel, f_acc = _leg_checks(
-            legs, legs_a, v_a, lv_prev, inv_dt, inv_a4, a_rod, dt, self._lo, self._hi, vmax, dvmax
-        )
+        lv_a = (legs_a - legs) * inv_dt
+        ok = _leg_conditions(legs, lv_a[None], v_a[None], lv_prev, *self._cond_args)[:, 0]
+        f_rod, f_vel, f_acc = (not bool(c) for c in ok)
         if not (f_rod or f_vel or f_acc):
             return LegPlan(v_a, legs_a, (False, False, False))
-        lv_a = (legs_a - legs) * inv_dt
         t4 = float((np.abs(v) * inv_a4).max())
         t0 = max(t4, float(np.abs(lv_prev).max()) / a_rod)
         v_b = v * max(0.0, 1.0 - dt / t0) if t0 > 0.0 else np.zeros(6)
@@ -173,11 +164,8 @@ class LegPlanner:
         s = self._s_grid
         vv = np.where(s >= 0.0, v_b + s * (v_a - v_b), v_b - s * (v_c - v_b))
         lv = np.where(s >= 0.0, lv_b + s * (lv_a - lv_b), lv_b - s * (lv_c - lv_b))
-        tt = np.maximum((np.abs(vv) * inv_a4).max(axis=1), np.abs(lv).max(axis=1) / a_rod)
-        gg = legs + lv * (dt + 0.5 * tt[:, None])
-        ok_rod = self._ok_rod(gg, lv)
-        ok = ok_rod & (np.abs(lv).max(axis=1) <= vmax)
-        ok &= np.abs(lv - lv_prev).max(axis=1) <= dvmax
+        ok_rod, ok_vel, ok_acc = _leg_conditions(legs, lv, vv, lv_prev, *self._cond_args)
+        ok = ok_rod & ok_vel & ok_acc
         if bool(ok.any()):
             k = int(np.flatnonzero(ok)[-1])
         elif bool(ok_rod.any()):
@@ -257,12 +245,11 @@ class LegBackstop:
 
 
 @njit(cache=True)
-def _leg_checks(
+def _leg_conditions(
     legs: F64,
-    legs_a: F64,
-    v_a: F64,
+    lv: F64,
+    vv: F64,
     lv_prev: F64,
-    inv_dt: float,
     inv_a4: F64,
     a_rod: float,
     dt: float,
@@ -270,25 +257,37 @@ def _leg_checks(
     hi: float,
     vmax: float,
     dvmax: float,
-) -> tuple[bool, bool, bool]:
-    """Which leg condition (rod stop, speed, acceleration) the pose velocity ``v_a`` (legs
-    ``legs_a`` after the step) breaks: :meth:`LegPlanner.limit`'s test, entry by entry."""
-    n = legs.shape[0]
-    lv_a = np.empty(n)
-    t_pose = 0.0
-    lv_max = 0.0
-    dlv_max = 0.0
-    for i in range(n):
-        lv_a[i] = (legs_a[i] - legs[i]) * inv_dt
-        t_pose = max(t_pose, abs(v_a[i]) * inv_a4[i])
-        lv_max = max(lv_max, abs(lv_a[i]))
-        dlv_max = max(dlv_max, abs(lv_a[i] - lv_prev[i]))
-    t_a = max(t_pose, lv_max / a_rod)
-    f_rod = False
-    for i in range(n):
-        g = legs[i] + lv_a[i] * (dt + 0.5 * t_a)
-        f_rod = f_rod or not ((g >= lo or lv_a[i] >= 0.0) and (g <= hi or lv_a[i] <= 0.0))
-    return f_rod, lv_max > vmax, dlv_max > dvmax
+) -> NDArray[np.bool_]:
+    """The leg conditions of :meth:`LegPlanner.limit` for candidate pose velocities ``vv``
+    (K, 6) with leg rates ``lv`` (K, 6): rows (rod stop, speed, acceleration) of (3, K), each
+    True where the candidate meets it.
+
+    Rod stop: with ``T = max(max_j |vv_j| / a_j, max_i |lv_i| / a_rod)`` every leg ends its
+    planned stop ``legs + lv (dt + T / 2)`` inside ``[lo, hi]``, or moves back inwards. A leg
+    already inside the planning band (between the margin and half of it) may always move back
+    inwards; without that, a platform that came to rest in the band (the linear plan missed
+    some curvature) could find no admissible velocity at all and stay stuck there, never
+    parking.
+    """
+    k_n, n = lv.shape
+    ok = np.empty((3, k_n), dtype=np.bool_)
+    for k in range(k_n):
+        t_pose = 0.0
+        lv_max = 0.0
+        dlv_max = 0.0
+        for i in range(n):
+            t_pose = max(t_pose, abs(vv[k, i]) * inv_a4[i])
+            lv_max = max(lv_max, abs(lv[k, i]))
+            dlv_max = max(dlv_max, abs(lv[k, i] - lv_prev[i]))
+        t = max(t_pose, lv_max / a_rod)
+        rod = True
+        for i in range(n):
+            g = legs[i] + lv[k, i] * (dt + 0.5 * t)
+            rod = rod and (g >= lo or lv[k, i] >= 0.0) and (g <= hi or lv[k, i] <= 0.0)
+        ok[0, k] = rod
+        ok[1, k] = lv_max <= vmax
+        ok[2, k] = dlv_max <= dvmax
+    return ok
 
 
 @njit(cache=True)
