@@ -203,12 +203,18 @@ def body_rate_matrix(euler_rad: ArrayLike) -> NDArray[np.float64]:
     cf, sf = np.cos(phi), np.sin(phi)
     m = np.zeros(e.shape[:-1] + (3, 3))
     m[..., 0, 0] = 1.0
-    m[..., 0, 2] = -st
-    m[..., 1, 1] = cf
-    m[..., 1, 2] = sf * ct
-    m[..., 2, 1] = -sf
-    m[..., 2, 2] = cf * ct
+    m[..., 0, 2], m[..., 1, 1], m[..., 1, 2], m[..., 2, 1], m[..., 2, 2] = body_rate_entries(
+        cf, sf, ct, st
+    )
     return m
+
+
+@register_jitable
+def body_rate_entries(cf: Any, sf: Any, ct: Any, st: Any) -> tuple[Any, ...]:
+    """The non-trivial entries ``(0, 2), (1, 1), (1, 2), (2, 1), (2, 2)`` of
+    :func:`body_rate_matrix` (the others are 1 at (0, 0) and 0), from the cosines and sines of
+    roll and pitch: on floats, arrays and inside compiled kernels."""
+    return -st, cf, sf * ct, -sf, cf * ct
 
 
 def gravity_specific_force_body(euler_rad: ArrayLike) -> NDArray[np.float64]:

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from stewart_twin.core.frames import GRAVITY_MPS2, euler_matrix_entries
+from stewart_twin.core.frames import GRAVITY_MPS2, body_rate_entries, euler_matrix_entries
 
 F64 = NDArray[np.float64]
 
@@ -89,9 +89,8 @@ def _mass_and_weight(poses: F64, m: float, h: float, inertia: F64, g: float) -> 
         for i in range(3):
             for j in range(3):
                 rot[i, j] = e[3 * i + j]
-        jw[0, 0], jw[0, 2] = 1.0, -st
-        jw[1, 1], jw[1, 2] = cf, sf * ct
-        jw[2, 1], jw[2, 2] = -sf, cf * ct
+        jw[0, 0] = 1.0
+        jw[0, 2], jw[1, 1], jw[1, 2], jw[2, 1], jw[2, 2] = body_rate_entries(cf, sf, ct, st)
         w = rot @ jw
         rc0, rc1, rc2 = -h * rot[0, 2], -h * rot[1, 2], -h * rot[2, 2]
         for j in range(3):
