@@ -93,6 +93,26 @@ class TwinReading:
     constraint_violation_m: float
 
 
+def _setpoint_basis(n_tab: int, n_blend: int, dt_s: float) -> F64:
+    """Rows (7, n_tab) on the substeps k = 0..n_tab-1 after a command: ``tau, tau^2 / 2,
+    tau^3 / 6`` and the hand-over's cubic Hermite weights ``h_e, h_v`` and their derivatives
+    ``dh_e, dh_v`` (``s = k / n_blend``, at most 1; all zero without blending)."""
+    k = np.arange(n_tab, dtype=float)
+    tau = k * dt_s
+    if n_blend > 1:
+        sb = np.minimum(k / n_blend, 1.0)
+        tb = n_blend * dt_s
+        hermite = [
+            2 * sb**3 - 3 * sb**2 + 1,
+            tb * (sb**3 - 2 * sb**2 + sb),
+            (6 * sb**2 - 6 * sb) / tb,
+            3 * sb**2 - 4 * sb + 1,
+        ]
+    else:
+        hermite = [np.zeros(n_tab)] * 4
+    return np.stack([tau, 0.5 * tau**2, tau**3 / 6.0, *hermite])
+
+
 @njit(cache=True)
 def _fill_table(
     basis: F64,
@@ -369,36 +389,11 @@ class StewartTwin:
         self.command_blend_s = float(command_blend_s)
         self._n_blend = int(round(self.command_blend_s / self.dt_s))
         n_tab = max(2 * self._n_blend, 1) + 1
-        # Hermite basis on the substeps k = 0..n_tab-1 after a command (s = k / n_blend, <= 1).
-        k = np.arange(n_tab, dtype=float)
-        self._tau = k * self.dt_s
-        self._half_tau2 = 0.5 * self._tau**2
-        self._sixth_tau3 = self._tau**3 / 6.0
         self._prev_vel_t: float | None = None
         self._prev_acc = np.zeros(N_LEGS)  # the last backward-difference leg acceleration
         self._has_prev_acc = False
         self._zero6 = np.zeros(N_LEGS)
-        if self._n_blend > 1:
-            sb = np.minimum(k / self._n_blend, 1.0)
-            tb = self._n_blend * self.dt_s
-            self._h_e = 2 * sb**3 - 3 * sb**2 + 1
-            self._h_v = tb * (sb**3 - 2 * sb**2 + sb)
-            self._dh_e = (6 * sb**2 - 6 * sb) / tb
-            self._dh_v = 3 * sb**2 - 4 * sb + 1
-        else:
-            self._h_e = self._h_v = self._dh_e = self._dh_v = np.zeros(n_tab)
-        # rows: tau, tau^2 / 2, tau^3 / 6 and the hand-over's Hermite weights (see _fill_table)
-        self._basis = np.stack(
-            [
-                self._tau,
-                self._half_tau2,
-                self._sixth_tau3,
-                self._h_e,
-                self._h_v,
-                self._dh_e,
-                self._dh_v,
-            ]
-        )
+        self._basis = _setpoint_basis(n_tab, self._n_blend, self.dt_s)
         # The control schedule: one full ``data.ctrl`` row per substep after a command (position
         # and velocity setpoints from the hand-over/extrapolation table, the force feed-forward
         # as in force), handed to MuJoCo's rollout so the substeps run without Python.
