@@ -129,11 +129,13 @@ class BoxLimiter:
         vl = self.v_max + 0.5 * self.dv
         self.d_crit = vl * vl / self.two_a
         n = self.lo.shape
-        # per-entry copies for the compiled kernel
-        self._v_max, self._dv, self._two_a, self._d_crit = (
+        # the box as box_bounds (and kernels built on it) take it, per-entry arrays:
+        # lo, hi, v_max, a dt, 2 a, 1 / dt, d_crit
+        v_max_, dv_, two_a_, d_crit_ = (
             np.broadcast_to(np.asarray(a, dtype=float), n).copy()
             for a in (self.v_max, self.dv, self.two_a, self.d_crit)
         )
+        self.kernel_args = (self.lo, self.hi, v_max_, dv_, two_a_, self.inv_dt, d_crit_)
 
     def bounds(self, x: F64, v: F64) -> tuple[F64, F64, F64, F64]:
         """Velocity bounds ``(lo, hi)`` of the next step and the walls ``(wall_lo, wall_hi)``.
@@ -143,6 +145,4 @@ class BoxLimiter:
         braking distance). ``lo <= hi`` always; where rounding would make them cross, ``hi``
         is raised to ``lo`` (callers let the walls win afterwards).
         """
-        return box_bounds(
-            self.lo, self.hi, self._v_max, self._dv, self._two_a, self.inv_dt, self._d_crit, x, v
-        )
+        return box_bounds(*self.kernel_args, x, v)

@@ -75,19 +75,12 @@ class PoseStage:
         lo, hi : ndarray (6,)
             The velocity bounds of this step (for the leg planner's candidates).
         """
-        box = self.box
         v_new, f_pos, f_vel, f_acc, lo, hi = _pose_velocity(
             x,
             v,
             target_prev,
             target,
-            box.lo,
-            box.hi,
-            box._v_max,
-            box._dv,
-            box._two_a,
-            box.inv_dt,
-            box._d_crit,
+            *self.box.kernel_args,
             self._app_small,
             self._app_dv,
             self._app_2a,
