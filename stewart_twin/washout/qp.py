@@ -35,9 +35,7 @@ from stewart_twin.core.limits import WorkspaceLimits
 from stewart_twin.platform.kinematics import (
     GEOMETRY,
     StewartGeometry,
-    leg_lengths,
     lengths_and_jacobian,
-    pose_rate_jacobian,
 )
 from stewart_twin.washout.platform_model import POS, VEL, CondensedPrediction
 
@@ -237,15 +235,9 @@ class RodRows:
         return _affine_points(self._p2, self._px2, moves, x0, lo, hi)
 
     def rows(self, x0: F64, pbar: F64, out: F64 | None = None) -> tuple[F64, F64, F64]:
-        """Rows ``A`` (6K, n_u) and bounds ``lo``, ``hi`` (6K,) linearised about ``pbar`` (K, 6)."""
-        jac = pose_rate_jacobian(pbar, self.geometry)  # (K, 6, 6)
-        lbar = leg_lengths(pbar, self.geometry)  # (K, 6)
-        self.last_jac = jac
-        k, _, n_u = self.p.shape
-        a = np.matmul(jac, self.p, out=None if out is None else out.reshape(k, 6, n_u))
-        free = self.px @ x0  # (K, 6)
-        off = (lbar + np.einsum("kij,kj->ki", jac, free - pbar)).ravel()
-        return a.reshape(-1, n_u), self.lo - off, self.hi - off
+        """Rows ``A`` (6K, n_u) and bounds ``lo``, ``hi`` (6K,) linearised about ``pbar`` (K, 6):
+        :meth:`envelope_rows` without the stopping envelope."""
+        return self.envelope_rows(x0, pbar, None, out=out)[:3]
 
     def linearisation_rates(
         self, x0: F64, moves: F64, lo: F64 | None = None, hi: F64 | None = None
