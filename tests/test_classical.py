@@ -431,6 +431,22 @@ def test_defaults_and_serialisation():
         ClassicalWashout().step(CueSample(0.0, np.array([np.nan, 0.0, -G]), np.zeros(3)))
 
 
+def test_rejected_sample_leaves_the_state_untouched():
+    """A non-finite sample raises before any filter moves: the next commands are unchanged."""
+    good = [
+        CueSample(0.01 * k, F1G + np.array([2.0, -1.0, 0.5]), np.full(3, 0.2)) for k in range(5)
+    ]
+    clean, hit = ClassicalWashout(), ClassicalWashout()
+    for k, s in enumerate(good):
+        if k == 2:
+            with pytest.raises(ValueError, match="non-finite"):
+                hit.step(CueSample(s.t_s, s.f_mps2, np.array([0.0, np.inf, 0.0])))
+        a, b = clean.step(s), hit.step(s)
+        for u, v in ((a.pose, b.pose), (a.vel, b.vel), (a.acc, b.acc)):
+            np.testing.assert_array_equal(u, v)
+    assert np.any(a.pose != 0.0)
+
+
 def test_configurable_rate():
     """At 50 Hz the same sustained cue reaches the same steady tilt at the threshold rate."""
     wo = ClassicalWashout(dt_s=0.02)

@@ -577,7 +577,7 @@ class _RotationalChannels:
     def __init__(self, filters: ClassicalFilters, p: ClassicalParams, dt_s: float) -> None:
         self._rot_d = filters.rot_d
         rot, tilt = filters.rot_d, filters.tilt_d
-        self._coef = (
+        self.coef = (
             np.stack([s.a for s in rot]),
             np.stack([s.b[:, 0] for s in rot]),
             np.stack([s.c for s in rot]),
@@ -604,7 +604,7 @@ class _RotationalChannels:
         ``beta`` is the platform's (limited) attitude, ``w_s`` the scaled body rates and
         ``tilt_t`` the :func:`tilt_targets` of this sample.
         """
-        return _rotational_step(state, beta, w_s, tilt_t, *self._coef)
+        return _rotational_step(state, beta, w_s, tilt_t, *self.coef)
 
 
 @njit(cache=True)
@@ -650,6 +650,82 @@ def _rotational_step(
         ang[1 - j] += t
         rate[1 - j] += tr
     return ang, rate
+
+
+_INSIDE_KNEE, _BEYOND_KNEE, _NONFINITE = 0, 1, 2
+
+
+@njit(cache=True)
+def _step(
+    f: F64,
+    w: F64,
+    sv: F64,
+    pose_prev: F64,
+    xt: F64,
+    trans: tuple[F64, F64, F64, F64],
+    rot_state: F64,
+    rot_coef: tuple,
+    rate_prev: F64,
+    knee_lo: F64,
+    knee_hi: F64,
+) -> tuple[F64, F64, F64, int]:
+    """:meth:`ClassicalWashout.step` before the final limiter, from the batch path's kernels.
+
+    Updates the translational state ``xt``, ``rot_state`` and ``rate_prev`` in place (not on a
+    non-finite sample). Returns the raw command ``x, v, a`` (6,) and whether it lies inside
+    the limiter's knee (there the limiter is the identity), beyond it, or the sample was bad.
+    """
+    f_s, w_s, ok = _scale_rows(f.reshape(1, 3), w.reshape(1, 3), sv)
+    x, v, a = np.empty(6), np.empty(6), np.empty(6)
+    if not ok:
+        return x, v, a, _NONFINITE
+    beta = pose_prev[3:]
+    a_i = _inertial_rows(beta.reshape(1, 3), f_s)[0]
+    ta, tb, tc, td = trans
+    n = xt.shape[0]
+    xt_new = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += ta[i, j] * xt[j]
+        for j in range(3):
+            acc += tb[i, j] * a_i[j]
+        xt_new[i] = acc
+    xt[:] = xt_new
+    for axis in range(3):
+        for order in range(3):
+            i = 3 * axis + order
+            acc = 0.0
+            for j in range(n):
+                acc += tc[i, j] * xt[j]
+            for j in range(3):
+                acc += td[i, j] * a_i[j]
+            (x, v, a)[order][axis] = acc
+    ra, rb, rc, rd, tia, tib, rate_limit, acc_limit, dt_s = rot_coef
+    ang, rate = _rotational_step(
+        rot_state,
+        beta,
+        w_s[0],
+        _tilt_rows(f_s)[0],
+        ra,
+        rb,
+        rc,
+        rd,
+        tia,
+        tib,
+        rate_limit,
+        acc_limit,
+        dt_s,
+    )
+    inside = True
+    for j in range(3):
+        x[3 + j] = ang[j]
+        v[3 + j] = rate[j]
+        a[3 + j] = (rate[j] - rate_prev[j]) / dt_s
+        rate_prev[j] = rate[j]
+    for j in range(6):
+        inside = inside and knee_lo[j] <= x[j] <= knee_hi[j]
+    return x, v, a, _INSIDE_KNEE if inside else _BEYOND_KNEE
 
 
 class ClassicalWashout:
@@ -731,19 +807,30 @@ class ClassicalWashout:
 
     def step(self, sample: CueSample) -> PoseCommand:
         """Advance one period with ``sample``; return the command for ``t + dt_s``."""
-        f_s, w_s = self._scaled(sample)
-        beta = self._last.pose[3:]
-        a_i = inertial_acceleration(beta, f_s)
+        f = np.asarray(sample.f_mps2, dtype=float)
+        w = np.asarray(sample.omega_rad_s, dtype=float)
+        if f.shape != (3,) or w.shape != (3,):
+            raise ValueError("CueSample.f_mps2 and omega_rad_s must have shape (3,)")
         tr = self._trans
-        self._xt = tr.a @ self._xt + tr.b @ a_i
-        yt = tr.c @ self._xt + tr.d @ a_i
-        ang, rate_v = self._rot.step(self._rot_state, beta, w_s, tilt_targets(f_s))
-        ang_acc = (rate_v - self._rate_prev) / self.dt_s
-        self._rate_prev = rate_v
-        x = np.concatenate([yt[0::3], ang])
-        v = np.concatenate([yt[1::3], rate_v])
-        a = np.concatenate([yt[2::3], ang_acc])
-        self._last = PoseCommand(*self._limited(x, v, a))
+        x, v, a, status = _step(
+            f,
+            w,
+            self._scale_v,
+            self._last.pose,
+            self._xt,
+            (tr.a, tr.b, tr.c, tr.d),
+            self._rot_state,
+            self._rot.coef,
+            self._rate_prev,
+            self._knee_lo,
+            self._knee_hi,
+        )
+        if status == _NONFINITE:
+            raise ValueError(f"ClassicalWashout: non-finite cue sample at t = {sample.t_s}")
+        if status == _BEYOND_KNEE:
+            lim = self.limits
+            x, v, a = soft_limit(x, v, a, lim.pos_min, lim.pos_max, self.params.limiter_knee)
+        self._last = PoseCommand(x, v, a)
         return self._last
 
     def commands(self, f_mps2: ArrayLike, omega_rad_s: ArrayLike) -> tuple[F64, F64, F64]:
