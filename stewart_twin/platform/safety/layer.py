@@ -77,7 +77,11 @@ class LegCommand:
     acc_mps2: F64 = field(default_factory=lambda: np.zeros(6))
 
 
-_PLAN_KINDS = (
+_STEP_KINDS = (
+    "bad_authority",
+    "none_cmd",
+    "nonfinite_cmd",
+    "fault_hold",
     "pose_pos_limit",
     "pose_vel_limit",
     "pose_acc_limit",
@@ -85,8 +89,11 @@ _PLAN_KINDS = (
     "leg_vel_limit",
     "leg_acc_limit",
     "unstick",
+    "leg_backstop",
+    "rod_clip",
+    "fk_fail",
 )
-"""The interventions of the pose stage and the leg planner, in the order they are logged."""
+"""The interventions one :meth:`SafetyLayer.step` decides, in the order they are logged."""
 
 
 def _screen(cmd: PoseCommand | None) -> F64 | None:
@@ -281,43 +288,45 @@ class SafetyLayer:
         except Exception:  # pragma: no cover - defensive: the layer must never raise
             return self._safe_fallback()
 
-    def _authority(self, authority: float) -> float:
+    @staticmethod
+    def _authority(authority: float) -> tuple[float, bool]:
+        """The authority clipped to [0, 1] (``nan`` -> 0), and whether it had to be."""
         try:
             auth = float(authority)
         except (TypeError, ValueError):
             auth = math.nan
         bad = not (0.0 <= auth <= 1.0)
-        self._flag("bad_authority", bad)
         if bad:
             auth = min(max(auth, 0.0), 1.0) if math.isfinite(auth) else 0.0
-        return auth
+        return auth, bad
 
-    def _target(self, cmd: PoseCommand | None, auth: float) -> tuple[F64, bool]:
-        """Screening and the park scheduler: this step's target pose, and whether it was clipped."""
+    def _target(
+        self, cmd: PoseCommand | None, auth: float
+    ) -> tuple[F64, bool, tuple[bool, bool, bool]]:
+        """Screening and the park scheduler: this step's target pose, whether it was clipped,
+        and the ``none_cmd``, ``nonfinite_cmd`` and ``fault_hold`` flags."""
         park = self.park
         if park.park_requested or self._estopped:
             # commands are ignored while parking / stopped: a missing one is no fault
             pose_cmd = None
-            self._flag("none_cmd", False)
-            self._flag("nonfinite_cmd", False)
+            none_cmd = nonfinite = False
         else:
             pose_cmd = None if cmd is None else _screen(cmd)
-            self._flag("none_cmd", cmd is None)
-            self._flag("nonfinite_cmd", cmd is not None and pose_cmd is None)
+            none_cmd = cmd is None
+            nonfinite = cmd is not None and pose_cmd is None
         held_clipped = False
         if pose_cmd is not None:
             # clip absurd finite values first so no arithmetic below can overflow
             inside, held_clipped = self.pose_stage.clip(pose_cmd)
             pose_cmd = inside * auth if auth != 1.0 else inside
         target = park.target(pose_cmd, self._estopped)
-        self._flag("fault_hold", park.fault and not park.park_requested)
-        return target, held_clipped
+        return target, held_clipped, (none_cmd, nonfinite, park.fault and not park.park_requested)
 
     def _step(self, cmd: PoseCommand | None, authority: float) -> LegCommand:
         dt = self.dt_s
         self._k += 1
-        auth = self._authority(authority)
-        target, held_clipped = self._target(cmd, auth)
+        auth, bad_authority = self._authority(authority)
+        target, held_clipped, cmd_flags = self._target(cmd, auth)
 
         leg_flags = (False, False, False)
         unstuck = False
@@ -346,29 +355,37 @@ class SafetyLayer:
                 pose_new = self._pose + v_pose * dt
             legs_des_vel = (legs_des - self._legs) / dt
         self._target_prev = target
-        self.log.flags(
-            _PLAN_KINDS,
-            (pose_flags[0] or held_clipped, *pose_flags[1:], *leg_flags, unstuck),
-            self.t_s,
-        )
 
         v_new, changed = self.backstop.limit(self._legs, self._leg_vel, legs_des_vel)
-        self._flag("leg_backstop", changed)
         legs_new = self._legs + v_new * dt
         legs_new, clip = self.backstop.clip(legs_new)
-        self._flag("rod_clip", clip)
         if clip:
             v_new = (legs_new - self._legs) / dt
 
         # commanded pose
+        fk_fail = False
         if self._estopped or changed or clip:
             guess = self._pose + self._pose_vel * dt if self._estopped else pose_new
             fk = self._fk(legs_new, guess)
-            self._flag("fk_fail", fk is None)
+            fk_fail = fk is None
             pose_out = fk if fk is not None else guess
         else:
-            self._flag("fk_fail", False)
             pose_out = pose_new
+        self.log.flags(
+            _STEP_KINDS,
+            (
+                bad_authority,
+                *cmd_flags,
+                pose_flags[0] or held_clipped,
+                *pose_flags[1:],
+                *leg_flags,
+                unstuck,
+                changed,
+                clip,
+                fk_fail,
+            ),
+            self.t_s,
+        )
         self._pose_vel = (pose_out - self._pose) / dt
         self._pose = pose_out
         leg_acc = (v_new - self._leg_vel) / dt
