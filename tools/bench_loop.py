@@ -13,14 +13,18 @@ a. bare ``mujoco.mj_step`` on ``models/scene.xml`` (one call per 1 ms step, and 
    ``mj_step(nstep=10)`` per 10 ms tick): the floor of the twin.
 b. the twin alone (:class:`~stewart_twin.platform.twin.StewartTwin`), 100 Hz leg commands
    precomputed from IK of a multi-axis 0.5 Hz pose motion: ``set_leg_commands`` + ``step(10)``.
-c. bare DAQP ``Model.solve`` inside the MPC (the warm-started active-set iterations only): the
-   floor of the MPC step.
+c. bare DAQP inside the MPC: ``Model.solve`` (the warm-started active-set iterations only),
+   and ``Model.update`` + ``solve`` (DAQP's own refresh of the rows it is handed, then the
+   iterations): the floor of the MPC step.
 d. the whole MPC step (reference, QP build, solve, bookkeeping), open loop on a 60 s FAA cue.
 e. closed loop per washout and FAA scenario, the whole run: ``run_closed_loop`` then
    ``timeseries.csv`` + ``metrics.json``; then again with ``cues.png`` + ``run.rrd``
    (the one-off import of matplotlib / rerun is reported apart, and so is the one-off start
    of the compiled per-tick kernels in the fresh process); with ``--parts`` one more
-   run with timers around the washout, leg stage, twin and log (us per cue period).
+   run with timers around the washout, leg stage, twin and log (us per cue period). Each loop
+   is printed beside its floor: the physics of every twin tick at the bare ``mj_step(nstep=10)``
+   rate of section a (the park tail included) plus, for the MPC, section c's bare DAQP
+   update + solve per cue period, as if nothing else cost anything.
 f. ``stewart-twin --help`` wall time (subprocess), beside ``python -c pass``.
 
 Real-time factors are simulated seconds per wall second; the closed loop counts the cue
@@ -131,8 +135,15 @@ def sec_mpc(seconds: float) -> dict:
     from stewart_twin.washout.mpc import MPCWashout
 
     solve_s: list[float] = []
+    update_s: list[float] = []
 
     class TimedModel(daqp.Model):
+        def update(self, **kw):  # noqa: ANN003, D102
+            t0 = time.perf_counter()
+            out = super().update(**kw)
+            update_s.append(time.perf_counter() - t0)
+            return out
+
         def solve(self):  # noqa: D102
             t0 = time.perf_counter()
             out = super().solve()
@@ -151,6 +162,7 @@ def sec_mpc(seconds: float) -> dict:
     mpc.backend.reset()
     mpc.reset(cues.sample(0))
     solve_s.clear()
+    update_s.clear()
     cpu = []
     for k in range(n):
         c0 = time.thread_time()
@@ -163,6 +175,9 @@ def sec_mpc(seconds: float) -> dict:
         "mpc_step_cpu_ms_p50_p99": [v * 1e3 for v in _pct(cpu)],
         "mpc_backend_ms_p50_p99": [v * 1e3 for v in _pct(st.solve_times_s)],
         "daqp_solve_ms_p50_p99": [v * 1e3 for v in _pct(solve_s)],
+        "daqp_update_solve_ms_p50_p99": [
+            v * 1e3 for v in _pct([a + b for a, b in zip(update_s, solve_s, strict=True)])
+        ],
         "mpc_open_loop_fallbacks": int(fb.get("shifted", 0) + fb.get("brake", 0)),
     }
 
@@ -204,8 +219,10 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
     m = res.metrics
     dur = float(m["duration_s"])
     solver = m.get("solver") or {}
+    park_s = float((m.get("park") or {}).get("duration_s", 0.0))
     return {
         "duration_s": dur,
+        "ticks": int(round((dur + park_s) / DT)),
         "loop_s": t1 - t0,
         "outputs_min_s": t2 - t1,
         "viz_import_s": t3 - t2,
@@ -349,6 +366,16 @@ def _fmt_pair(v: list[float], unit: str = "") -> str:
     return f"{v[0]:.3f} / {v[1]:.3f}{unit}"
 
 
+def _floor_rtf(loop: dict, washout: str, micro: dict) -> float:
+    """x real time of a loop in which only the physics and the solver cost anything: bare
+    ``mj_step(nstep=10)`` for every twin tick (the park tail included) and, for the MPC, bare
+    DAQP ``update`` + ``solve`` (p50) for every cue period."""
+    tick_s = DT / micro["mj_rtf_nstep"]
+    n_cue = loop["duration_s"] / DT
+    qp_s = micro["daqp_update_solve_ms_p50_p99"][0] * 1e-3 if washout == "mpc" else 0.0
+    return loop["duration_s"] / (loop["ticks"] * tick_s + n_cue * qp_s)
+
+
 def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
     mj = micro["mj_rtf_loop"]
     rows = [
@@ -366,6 +393,10 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
         ),
         ("twin tick p50 / p99, us", _fmt_pair(micro["twin_tick_us_p50_p99"])),
         ("bare DAQP solve p50 / p99, ms", _fmt_pair(micro["daqp_solve_ms_p50_p99"])),
+        (
+            "bare DAQP update(A, f, bounds) + solve p50 / p99, ms",
+            _fmt_pair(micro["daqp_update_solve_ms_p50_p99"]),
+        ),
         ("MPC backend call p50 / p99, ms", _fmt_pair(micro["mpc_backend_ms_p50_p99"])),
         (
             "MPC step p50 / p99, ms (ratio p50 to bare QP)",
@@ -397,6 +428,14 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
                 f"{wo:9s} {sc:15s} outputs share csv+json | +png+rrd | viz import s | jit start s",
                 f"{100 * r['outputs_min_frac']:.1f} % | {100 * r['outputs_all_frac']:.1f} % | "
                 f"{r['viz_import_s']:.2f} | {r.get('kernel_start_s', 0.0):.2f}",
+            )
+        )
+        floor = _floor_rtf(r, wo, micro)
+        rows.append(
+            (
+                f"{wo:9s} {sc:15s} floor x real time (ticks per cue period) | loop / floor",
+                f"{floor:.1f} ({r['ticks'] * DT / r['duration_s']:.2f}) | "
+                f"{r['rtf_min'] / floor:.2f}",
             )
         )
         if "parts_us_per_period" in r:
