@@ -51,6 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.core.limits import TABLE4, WorkspaceLimits
+from stewart_twin.core.numeric import all_finite
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.base import CueSample
 from stewart_twin.perception.vestibular import (
@@ -1065,12 +1066,7 @@ class MPCWashout:
     def observe(self, pose: ArrayLike, vel: ArrayLike) -> None:
         """Re-synchronise the platform pose and rate (6 each) with a measurement."""
         p, v = np.asarray(pose, dtype=float), np.asarray(vel, dtype=float)
-        if (
-            p.shape == (6,)
-            and v.shape == (6,)
-            and np.all(np.isfinite(p))
-            and np.all(np.isfinite(v))
-        ):
+        if p.shape == (6,) and v.shape == (6,) and all_finite(p) and all_finite(v):
             self._x[POS] = p
             self._x[VEL] = v
 
@@ -1081,7 +1077,7 @@ class MPCWashout:
         # Reference filter: advance the held previous cue to the present, then take the new one.
         self._xr = self._ves_d.a @ self._xr + self._ves_d.b @ self._cue
         u_new = cue_deviation(sample.f_mps2, sample.omega_rad_s)
-        if np.all(np.isfinite(u_new)) and u_new.shape == (6,):
+        if u_new.shape == (6,) and all_finite(u_new):
             self._cue = u_new
             self._split.update(u_new)
             if self._rough_lane is not None:
@@ -1210,7 +1206,7 @@ class MPCWashout:
                 x_qp = soft.x
         elif res.status != "optimal":
             x_qp = None
-        if x_qp is None or not np.all(np.isfinite(x_qp)):
+        if x_qp is None or not all_finite(x_qp):
             st.fallbacks["infeasible" if res.status == "infeasible" else "failed"] += 1
             return None
         budget = self.params.time_budget_s

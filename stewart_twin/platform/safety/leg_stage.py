@@ -148,7 +148,8 @@ class LegPlanner:
         inv_a4, a_rod = self._inv_a4, self._a_rod
         lv_a = (legs_a - legs) * inv_dt
         ok = _leg_conditions(legs, lv_a[None], v_a[None], lv_prev, *self._cond_args)[:, 0]
-        f_rod, f_vel, f_acc = (not bool(c) for c in ok)
+        ok_rod, ok_vel, ok_acc = ok.tolist()
+        f_rod, f_vel, f_acc = not ok_rod, not ok_vel, not ok_acc
         if not (f_rod or f_vel or f_acc):
             return LegPlan(v_a, legs_a, (False, False, False))
         t4 = float((np.abs(v) * inv_a4).max())
