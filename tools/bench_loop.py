@@ -7,7 +7,9 @@ Usage::
     python tools/bench_loop.py --scenarios bank_nose_high --washouts mpc
     python tools/bench_loop.py --baseline REV --repeat 3 --parts   # medians, cost per part
 
-Sections (each in its own process, so a baseline and this tree alternate under the same load):
+Sections (each in its own process, so a baseline and this tree alternate under the same load;
+first a short closed loop per washout and tree, untimed, so that a fresh checkout's compiled
+kernels are cached before any figure):
 
 a. bare ``mujoco.mj_step`` on ``models/scene.xml`` (one call per 1 ms step, and one
    ``mj_step(nstep=10)`` per 10 ms tick): the floor of the twin.
@@ -309,7 +311,25 @@ def sec_help(repeat: int) -> dict:
     }
 
 
+def sec_warm(washouts: list[str]) -> dict:
+    """A short closed loop per washout (park tail included) and a few MPC steps, so that the
+    compiled kernels of a tree are in its cache before anything is timed."""
+    from stewart_twin.cues import AircraftCues
+    from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
+    from stewart_twin.loop import run_closed_loop
+
+    c = scenario_cues(resolve_scenario("bank_nose_high"), dt_s=DT)
+    n = int(round(3.0 / DT))
+    short = AircraftCues(c.name, c.t_s[:n], c.f_mps2[:n], c.omega_rad_s[:n])
+    t0 = time.perf_counter()
+    for wo in washouts:
+        run_closed_loop(short, wo)
+    return {"warm_s": time.perf_counter() - t0}
+
+
 def worker(args: argparse.Namespace) -> dict:
+    if args.worker == "warm":
+        return sec_warm(args.washouts.split(","))
     if args.worker == "micro":
         out = {}
         out.update(sec_mujoco(args.bare_s))
@@ -482,6 +502,8 @@ def main() -> int:
     common = ["--bare-s", str(args.bare_s), "--mpc-s", str(args.mpc_s)]
     common += ["--help-repeat", str(args.help_repeat)]
     reps = range(max(args.repeat, 1))
+    for t in trees.values():  # a fresh checkout compiles its kernels here, not in a figure
+        _run_worker(t, ["--worker", "warm", "--washouts", args.washouts])
     # trees alternate inside each repetition, so both see the same load drift
     micro_runs = [{k: _run_worker(t, ["--worker", "micro", *common]) for k, t in trees.items()}
                   for _ in reps]  # fmt: skip
