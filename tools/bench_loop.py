@@ -26,7 +26,9 @@ e. closed loop per washout and FAA scenario, the whole run: ``run_closed_loop`` 
    run with timers around the washout, leg stage, twin and log (us per cue period). Each loop
    is printed beside its floor: the physics of every twin tick at the bare ``mj_step(nstep=10)``
    rate of section a (the park tail included) plus, for the MPC, section c's bare DAQP
-   update + solve per cue period, as if nothing else cost anything.
+   update + solve per cue period, as if nothing else cost anything; both are measured in the
+   loop's own process (bare ticks just before and after the run, DAQP timed during it), as is
+   the bare rate a loop's own ratio is taken to.
 f. ``stewart-twin --help`` wall time (subprocess), beside ``python -c pass``.
 
 Real-time factors are simulated seconds per wall second; the closed loop counts the cue
@@ -48,6 +50,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parents[1]
 DT = 0.01
+BARE_BESIDE_LOOP_S = 5.0  # simulated s of bare mj_step ticks just before and after each loop
 
 
 # --------------------------------------------------------------------------------------------
@@ -198,6 +201,48 @@ def _kernel_startup() -> float:
     return time.perf_counter() - t0
 
 
+def _bare_tick_rtf(seconds: float) -> float:
+    """x real time of bare ``mj_step(nstep=10)`` ticks on ``models/scene.xml``."""
+    import mujoco
+
+    from stewart_twin.core.resources import MODELS_DIR
+
+    m = mujoco.MjModel.from_xml_path(str(MODELS_DIR / "scene.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
+    n = int(round(seconds / DT))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(m, d, 10)
+    return seconds / (time.perf_counter() - t0)
+
+
+def _timed_daqp() -> list[float]:
+    """Make every ``daqp.Model`` of this process time its ``update`` + ``solve`` pairs (s),
+    appended to the returned list: the solver's own share of an MPC run."""
+    import daqp
+
+    spent: list[float] = []
+    base = daqp.Model
+
+    class TimedModel(base):
+        def update(self, **kw):  # noqa: ANN003, D102
+            t0 = time.perf_counter()
+            out = super().update(**kw)
+            self._t_update = time.perf_counter() - t0
+            return out
+
+        def solve(self):  # noqa: D102
+            t0 = time.perf_counter()
+            out = super().solve()
+            spent.append(time.perf_counter() - t0 + getattr(self, "_t_update", 0.0))
+            self._t_update = 0.0
+            return out
+
+    daqp.Model = TimedModel
+    return spent
+
+
 def sec_loop(scenario: str, washout: str, out: Path) -> dict:
     from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
     from stewart_twin.loop import run_closed_loop
@@ -205,9 +250,13 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
 
     cues = scenario_cues(resolve_scenario(scenario), dt_s=DT)
     kernel_start_s = _kernel_startup()
+    qp_s = _timed_daqp()
+    bare = [_bare_tick_rtf(BARE_BESIDE_LOOP_S)]
     t0, c0 = time.perf_counter(), time.thread_time()
     res = run_closed_loop(cues, washout)
     t1 = time.perf_counter()
+    n_qp = len(qp_s)
+    bare.append(_bare_tick_rtf(BARE_BESIDE_LOOP_S))
     outputs.write_run_outputs(res, out / "min", rrd=False, png=False)
     t2, c2 = time.perf_counter(), time.thread_time()
     import matplotlib.pyplot  # noqa: F401 - the one-off import, timed apart
@@ -230,6 +279,8 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
         "viz_import_s": t3 - t2,
         "kernel_start_s": kernel_start_s,
         "outputs_all_s": t4 - t3,
+        "bare_tick_rtf": 0.5 * (bare[0] + bare[1]),
+        "qp_update_solve_ms_p50": _pct(qp_s[:n_qp])[0] * 1e3 if n_qp else 0.0,
         "rtf_min": dur / (t2 - t0),
         "rtf_min_cpu": dur / (c2 - c0),
         "rtf_all": dur / (t1 - t0 + t4 - t3),
@@ -386,13 +437,14 @@ def _fmt_pair(v: list[float], unit: str = "") -> str:
     return f"{v[0]:.3f} / {v[1]:.3f}{unit}"
 
 
-def _floor_rtf(loop: dict, washout: str, micro: dict) -> float:
-    """x real time of a loop in which only the physics and the solver cost anything: bare
-    ``mj_step(nstep=10)`` for every twin tick (the park tail included) and, for the MPC, bare
-    DAQP ``update`` + ``solve`` (p50) for every cue period."""
-    tick_s = DT / micro["mj_rtf_nstep"]
+def _floor_rtf(loop: dict) -> float:
+    """x real time of a loop in which only the physics and the solver cost anything, both
+    measured in the loop's own process: bare ``mj_step(nstep=10)`` (mean of the rates just
+    before and just after the run) for every twin tick, the park tail included, and DAQP's
+    ``update`` + ``solve`` (p50 over the run) for every cue period."""
+    tick_s = DT / loop["bare_tick_rtf"]
     n_cue = loop["duration_s"] / DT
-    qp_s = micro["daqp_update_solve_ms_p50_p99"][0] * 1e-3 if washout == "mpc" else 0.0
+    qp_s = loop["qp_update_solve_ms_p50"] * 1e-3
     return loop["duration_s"] / (loop["ticks"] * tick_s + n_cue * qp_s)
 
 
@@ -433,14 +485,15 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
     for (sc, wo), r in loops.items():
         rows.append(
             (
-                f"{wo:9s} {sc:15s} x real time csv+json (ratio to bare) | +png+rrd",
-                f"{r['rtf_min']:.1f} ({r['rtf_min'] / mj:.2f}) | {r['rtf_all']:.1f}",
+                f"{wo:9s} {sc:15s} x real time csv+json (ratio to bare ticks beside it) | +png+rrd",
+                f"{r['rtf_min']:.1f} ({r['rtf_min'] / r['bare_tick_rtf']:.2f}) | "
+                f"{r['rtf_all']:.1f}",
             )
         )
         rows.append(
             (
-                f"{wo:9s} {sc:15s} x real time csv+json on thread CPU time (ratio to bare)",
-                f"{r['rtf_min_cpu']:.1f} ({r['rtf_min_cpu'] / micro['mj_rtf_loop_cpu']:.2f})",
+                f"{wo:9s} {sc:15s} x real time csv+json on thread CPU time",
+                f"{r['rtf_min_cpu']:.1f}",
             )
         )
         rows.append(
@@ -450,7 +503,7 @@ def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
                 f"{r['viz_import_s']:.2f} | {r.get('kernel_start_s', 0.0):.2f}",
             )
         )
-        floor = _floor_rtf(r, wo, micro)
+        floor = _floor_rtf(r)
         rows.append(
             (
                 f"{wo:9s} {sc:15s} floor x real time (ticks per cue period) | loop / floor",
