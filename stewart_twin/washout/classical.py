@@ -652,9 +652,6 @@ def _rotational_step(
     return ang, rate
 
 
-_INSIDE_KNEE, _BEYOND_KNEE, _NONFINITE = 0, 1, 2
-
-
 @njit(cache=True)
 def _step(
     f: F64,
@@ -666,19 +663,17 @@ def _step(
     rot_state: F64,
     rot_coef: tuple,
     rate_prev: F64,
-    knee_lo: F64,
-    knee_hi: F64,
-) -> tuple[F64, F64, F64, int]:
+) -> tuple[F64, F64, F64, bool]:
     """:meth:`ClassicalWashout.step` before the final limiter, from the batch path's kernels.
 
-    Updates the translational state ``xt``, ``rot_state`` and ``rate_prev`` in place (not on a
-    non-finite sample). Returns the raw command ``x, v, a`` (6,) and whether it lies inside
-    the limiter's knee (there the limiter is the identity), beyond it, or the sample was bad.
+    Updates the translational state ``xt``, ``rot_state`` and ``rate_prev`` in place, unless
+    the sample is not finite. Returns the raw command ``x, v, a`` (6,) and whether the sample
+    was finite.
     """
     f_s, w_s, ok = _scale_rows(f.reshape(1, 3), w.reshape(1, 3), sv)
     x, v, a = np.empty(6), np.empty(6), np.empty(6)
     if not ok:
-        return x, v, a, _NONFINITE
+        return x, v, a, False
     beta = pose_prev[3:]
     a_i = _inertial_rows(beta.reshape(1, 3), f_s)[0]
     ta, tb, tc, td = trans
@@ -717,15 +712,12 @@ def _step(
         acc_limit,
         dt_s,
     )
-    inside = True
     for j in range(3):
         x[3 + j] = ang[j]
         v[3 + j] = rate[j]
         a[3 + j] = (rate[j] - rate_prev[j]) / dt_s
         rate_prev[j] = rate[j]
-    for j in range(6):
-        inside = inside and knee_lo[j] <= x[j] <= knee_hi[j]
-    return x, v, a, _INSIDE_KNEE if inside else _BEYOND_KNEE
+    return x, v, a, True
 
 
 class ClassicalWashout:
@@ -812,7 +804,7 @@ class ClassicalWashout:
         if f.shape != (3,) or w.shape != (3,):
             raise ValueError("CueSample.f_mps2 and omega_rad_s must have shape (3,)")
         tr = self._trans
-        x, v, a, status = _step(
+        x, v, a, ok = _step(
             f,
             w,
             self._scale_v,
@@ -822,15 +814,10 @@ class ClassicalWashout:
             self._rot_state,
             self._rot.coef,
             self._rate_prev,
-            self._knee_lo,
-            self._knee_hi,
         )
-        if status == _NONFINITE:
+        if not ok:
             raise ValueError(f"ClassicalWashout: non-finite cue sample at t = {sample.t_s}")
-        if status == _BEYOND_KNEE:
-            lim = self.limits
-            x, v, a = soft_limit(x, v, a, lim.pos_min, lim.pos_max, self.params.limiter_knee)
-        self._last = PoseCommand(x, v, a)
+        self._last = PoseCommand(*self._limited(x, v, a))
         return self._last
 
     def commands(self, f_mps2: ArrayLike, omega_rad_s: ArrayLike) -> tuple[F64, F64, F64]:
