@@ -1,4 +1,4 @@
-"""Small compiled checks shared by the per-tick code (the twin, the safety layer)."""
+"""Small compiled checks shared by the per-tick code (the twin, the safety layer, the MPC)."""
 
 from __future__ import annotations
 
