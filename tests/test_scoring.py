@@ -160,6 +160,34 @@ def test_score_normalises_by_the_cue_or_the_threshold_whichever_is_larger() -> N
     assert thr == pytest.approx((0.5 / np.sqrt(2) / 0.17 + 0.01 / 0.0628318) / 6.0, rel=1e-5)
 
 
+def test_lag_correlations_equal_the_centred_formula_per_lag() -> None:
+    """Every lag's correlation against the Pearson formula on that lag's overlap, computed
+    directly; a record offset far from zero, as the heave channel's specific force is."""
+    rng = np.random.default_rng(4)
+    t = np.arange(1500) * DT
+    ref = 9.81 + np.sin(2 * np.pi * 0.4 * t) + 0.3 * rng.standard_normal(t.size)
+    per = 9.81 + np.sin(2 * np.pi * 0.4 * (t - 0.13)) + 0.3 * rng.standard_normal(t.size)
+    c = scoring._lag_correlations(ref, per, 60)
+    for i, lag in enumerate(range(-60, 61)):
+        if lag >= 0:
+            a, b = ref[: ref.size - lag], per[lag:]
+        else:
+            a, b = ref[-lag:], per[: per.size + lag]
+        assert c[i] == pytest.approx(np.corrcoef(a, b)[0, 1], abs=1e-12)
+
+
+def test_lag_ignores_overlaps_where_a_signal_is_flat() -> None:
+    """A cue that moves only in its first second: lags whose overlap leaves one signal
+    constant have no correlation (not a ratio of rounding errors), and the lag is found."""
+    t = np.arange(3000) * DT
+    bump = np.exp(-(((t - 0.5) / 0.15) ** 2))
+    ref = 1.0 + np.where(t < 1.0, bump, 0.0)
+    per = 1.0 + np.where(t < 1.3, np.interp(t - 0.3, t, bump), 0.0)
+    c = scoring._lag_correlations(ref, per, 200)
+    assert np.all(np.isneginf(c[-60:]))  # lags >= 1.4 s: the sim overlap is constant
+    assert scoring.xcorr_lag_s(ref, per, DT) == pytest.approx(0.3, abs=0.2 * DT)
+
+
 def test_lag_outside_the_window_is_none() -> None:
     t = np.arange(3000) * DT
     ref = np.exp(-(((t - 10.0) / 2.0) ** 2))

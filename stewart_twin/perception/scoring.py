@@ -177,17 +177,7 @@ def xcorr_lag_s(
         return None
     max_lag = int(min(round(max_lag_s / dt_s), n // 2))
     lags = np.arange(-max_lag, max_lag + 1)
-    c = np.full(lags.size, -np.inf)
-    for i, lag in enumerate(lags):
-        if lag >= 0:
-            a, b = r[: n - lag], s[lag:]
-        else:
-            a, b = r[-lag:], s[: n + lag]
-        a = a - a.mean()
-        b = b - b.mean()
-        den = math.sqrt(float(a @ a) * float(b @ b))
-        if den > 0.0:
-            c[i] = float(a @ b) / den
+    c = _lag_correlations(r, s, max_lag)
     i = int(np.argmax(c))
     if i in (0, lags.size - 1) and max_lag > 0:
         return None  # no peak inside the search window: the lag is undefined
@@ -197,6 +187,40 @@ def xcorr_lag_s(
         if den < 0.0:
             frac = float(np.clip(0.5 * (c[i - 1] - c[i + 1]) / den, -0.5, 0.5))
     return float((lags[i] + frac) * dt_s)
+
+
+def _lag_correlations(r: F64, s: F64, max_lag: int) -> F64:
+    """Pearson correlation of ``r[n]`` with ``s[n + l]`` over their overlap, for every lag
+    ``l`` in ``[-max_lag, max_lag]``; -inf where either part is flat: its centred sum of
+    squares at most :func:`pearson`'s flatness bound, or 1e-11 of the whole record's (the
+    prefix sums' rounding is far below that).
+
+    From per-lag sums instead of a centred pass per lag: the overlap's sums and sums of
+    squares by prefix sums, its cross sums as one product of the zero-padded windows of ``s``
+    with ``r``. Both signals are centred on their record means first, so the per-window
+    centring that the sums stand for subtracts small numbers.
+    """
+    n = r.size
+    a = r - r.mean()
+    b = s - s.mean()
+    zero = np.zeros(1)
+    ca, cb = np.concatenate([zero, np.cumsum(a)]), np.concatenate([zero, np.cumsum(b)])
+    ca2, cb2 = np.concatenate([zero, np.cumsum(a * a)]), np.concatenate([zero, np.cumsum(b * b)])
+    lags = np.arange(-max_lag, max_lag + 1)
+    a0 = np.maximum(-lags, 0)  # the overlap is a[a0 : a0 + m] against b[b0 : b0 + m]
+    b0 = np.maximum(lags, 0)
+    m = n - np.abs(lags)
+    pad = np.concatenate([np.zeros(max_lag), b, np.zeros(max_lag)])
+    cross = np.lib.stride_tricks.sliding_window_view(pad, n) @ a  # row i: lag i - max_lag
+    sa, sb = ca[a0 + m] - ca[a0], cb[b0 + m] - cb[b0]
+    saa = ca2[a0 + m] - ca2[a0] - sa * sa / m
+    sbb = cb2[b0 + m] - cb2[b0] - sb * sb / m
+    sab = cross - sa * sb / m
+    flat = (_FLAT * max(1.0, float(np.max(np.abs(r))), float(np.max(np.abs(s))))) ** 2 * m
+    ok = (saa > np.maximum(flat, 1e-11 * ca2[-1])) & (sbb > np.maximum(flat, 1e-11 * cb2[-1]))
+    c = np.full(lags.size, -np.inf)
+    c[ok] = sab[ok] / np.sqrt(saa[ok] * sbb[ok])
+    return c
 
 
 def false_cue_mask(ref_dev: ArrayLike, per_dev: ArrayLike, threshold: float) -> NDArray[np.bool_]:
