@@ -431,6 +431,20 @@ def test_defaults_and_serialisation():
         ClassicalWashout().step(CueSample(0.0, np.array([np.nan, 0.0, -G]), np.zeros(3)))
 
 
+def test_strided_and_fortran_ordered_samples_step_like_contiguous_ones():
+    """Rows of a Fortran-ordered record and strided views give the same commands."""
+    rng = np.random.default_rng(5)
+    f = F1G + rng.normal(0.0, 2.0, (40, 3))
+    w = rng.normal(0.0, 0.2, (40, 3))
+    f_fortran, w_wide = np.asfortranarray(f), np.repeat(w, 2, axis=1)
+    plain, strided = ClassicalWashout(), ClassicalWashout()
+    for k in range(40):
+        a = plain.step(CueSample(0.01 * k, f[k].copy(), w[k].copy()))
+        b = strided.step(CueSample(0.01 * k, f_fortran[k], w_wide[k, ::2]))
+        np.testing.assert_array_equal(a.pose, b.pose)
+        np.testing.assert_array_equal(a.acc, b.acc)
+
+
 def test_rejected_sample_leaves_the_state_untouched():
     """A non-finite sample raises before any filter moves: the next commands are unchanged."""
     good = [

@@ -762,11 +762,17 @@ class ClassicalWashout:
         self.reset(CueSample(0.0, _F_1G.copy(), np.zeros(3)))
 
     # -- internals --------------------------------------------------------------------------
-    def _scaled(self, sample: CueSample) -> tuple[F64, F64]:
-        f = np.asarray(sample.f_mps2, dtype=float)
-        w = np.asarray(sample.omega_rad_s, dtype=float)
+    @staticmethod
+    def _inputs(sample: CueSample) -> tuple[F64, F64]:
+        """The sample's specific force and body rates as contiguous float (3,) arrays."""
+        f = np.ascontiguousarray(sample.f_mps2, dtype=float)
+        w = np.ascontiguousarray(sample.omega_rad_s, dtype=float)
         if f.shape != (3,) or w.shape != (3,):
             raise ValueError("CueSample.f_mps2 and omega_rad_s must have shape (3,)")
+        return f, w
+
+    def _scaled(self, sample: CueSample) -> tuple[F64, F64]:
+        f, w = self._inputs(sample)
         f_s, w_s, ok = _scale(self._scale_v, f, w)
         if not ok:
             raise ValueError(f"ClassicalWashout: non-finite cue sample at t = {sample.t_s}")
@@ -799,10 +805,7 @@ class ClassicalWashout:
 
     def step(self, sample: CueSample) -> PoseCommand:
         """Advance one period with ``sample``; return the command for ``t + dt_s``."""
-        f = np.asarray(sample.f_mps2, dtype=float)
-        w = np.asarray(sample.omega_rad_s, dtype=float)
-        if f.shape != (3,) or w.shape != (3,):
-            raise ValueError("CueSample.f_mps2 and omega_rad_s must have shape (3,)")
+        f, w = self._inputs(sample)
         tr = self._trans
         x, v, a, ok = _step(
             f,
