@@ -168,7 +168,8 @@ def xcorr_lag_s(
     -------
     float or None
         Lag (s), positive when ``sim`` lags ``ref``; ``None`` if either signal is constant or
-        the correlation has no peak inside the window (its maximum is on the boundary).
+        not finite, or the correlation has no peak inside the window (its maximum is on the
+        boundary).
     """
     r = np.asarray(ref, dtype=float)
     s = np.asarray(sim, dtype=float)
@@ -191,14 +192,15 @@ def xcorr_lag_s(
 
 def _lag_correlations(r: F64, s: F64, max_lag: int) -> F64:
     """Pearson correlation of ``r[n]`` with ``s[n + l]`` over their overlap, for every lag
-    ``l`` in ``[-max_lag, max_lag]``; -inf where either part is flat: its centred sum of
-    squares at most :func:`pearson`'s flatness bound, or 1e-11 of the whole record's (the
-    prefix sums' rounding is far below that).
+    ``l`` in ``[-max_lag, max_lag]``; -inf where either part is flat by :func:`pearson`'s
+    bound.
 
     From per-lag sums instead of a centred pass per lag: the overlap's sums and sums of
     squares by prefix sums, its cross sums as one product of the zero-padded windows of ``s``
-    with ``r``. Both signals are centred on their record means first, so the per-window
-    centring that the sums stand for subtracts small numbers.
+    with ``r``, both signals centred on their record means first. Those sums subtract: where
+    the prefix sums' worst-case rounding (``n`` eps of the record's sum of squares) could
+    reach 1e-6 of an overlap's own centred sum of squares, or the overlap is near flat, the
+    lag takes the centred pass instead (:func:`_overlap_correlation`).
     """
     n = r.size
     a = r - r.mean()
@@ -216,11 +218,30 @@ def _lag_correlations(r: F64, s: F64, max_lag: int) -> F64:
     saa = ca2[a0 + m] - ca2[a0] - sa * sa / m
     sbb = cb2[b0 + m] - cb2[b0] - sb * sb / m
     sab = cross - sa * sb / m
-    flat = (_FLAT * max(1.0, float(np.max(np.abs(r))), float(np.max(np.abs(s))))) ** 2 * m
-    ok = (saa > np.maximum(flat, 1e-11 * ca2[-1])) & (sbb > np.maximum(flat, 1e-11 * cb2[-1]))
+    scale = max(1.0, float(np.max(np.abs(r))), float(np.max(np.abs(s))))
+    flat = 10.0 * (_FLAT * scale) ** 2 * m
+    tol = 1e6 * n * np.finfo(float).eps
+    direct = (saa <= np.maximum(flat, tol * ca2[-1])) | (sbb <= np.maximum(flat, tol * cb2[-1]))
     c = np.full(lags.size, -np.inf)
-    c[ok] = sab[ok] / np.sqrt(saa[ok] * sbb[ok])
+    fast = ~direct
+    c[fast] = sab[fast] / np.sqrt(saa[fast] * sbb[fast])
+    for i in np.flatnonzero(direct):
+        c[i] = _overlap_correlation(r, s, int(lags[i]), scale)
     return c
+
+
+def _overlap_correlation(r: F64, s: F64, lag: int, scale: float) -> float:
+    """Pearson correlation of ``r[n]`` with ``s[n + lag]`` over their overlap by a centred
+    pass; -inf if either part is flat by :func:`pearson`'s bound (``scale`` its amplitude)."""
+    n = r.size
+    x, y = (r[: n - lag], s[lag:]) if lag >= 0 else (r[-lag:], s[: n + lag])
+    x = x - x.mean()
+    y = y - y.mean()
+    sxx, syy = float(x @ x), float(y @ y)
+    bound = (_FLAT * scale) ** 2 * x.size
+    if sxx <= bound or syy <= bound:
+        return -math.inf
+    return float(x @ y) / math.sqrt(sxx * syy)
 
 
 def false_cue_mask(ref_dev: ArrayLike, per_dev: ArrayLike, threshold: float) -> NDArray[np.bool_]:
