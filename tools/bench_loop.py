@@ -132,42 +132,20 @@ def sec_twin(seconds: float) -> dict:
 
 
 def sec_mpc(seconds: float) -> dict:
-    import daqp
     import numpy as np
 
     from stewart_twin.cues import AircraftCues
     from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
     from stewart_twin.washout.mpc import MPCWashout
 
-    solve_s: list[float] = []
-    update_s: list[float] = []
-
-    class TimedModel(daqp.Model):
-        def update(self, **kw):  # noqa: ANN003, D102
-            t0 = time.perf_counter()
-            out = super().update(**kw)
-            update_s.append(time.perf_counter() - t0)
-            return out
-
-        def solve(self):  # noqa: D102
-            t0 = time.perf_counter()
-            out = super().solve()
-            solve_s.append(time.perf_counter() - t0)
-            return out
-
-    class Shim:
-        Model = TimedModel
-
+    qp_s = _timed_daqp()
     c = scenario_cues(resolve_scenario("bank_nose_high"), DT)
     n = int(round(seconds / DT))
     idx = np.minimum(np.arange(n), len(c) - 1)
     cues = AircraftCues(c.name, np.arange(n) * DT, c.f_mps2[idx], c.omega_rad_s[idx])
     mpc = MPCWashout(dt_s=DT)
-    mpc.backend._daqp = Shim
-    mpc.backend.reset()
     mpc.reset(cues.sample(0))
-    solve_s.clear()
-    update_s.clear()
+    qp_s.clear()
     cpu = []
     for k in range(n):
         c0 = time.thread_time()
@@ -179,10 +157,8 @@ def sec_mpc(seconds: float) -> dict:
         "mpc_step_ms_p50_p99": [v * 1e3 for v in _pct(st.step_times_s)],
         "mpc_step_cpu_ms_p50_p99": [v * 1e3 for v in _pct(cpu)],
         "mpc_backend_ms_p50_p99": [v * 1e3 for v in _pct(st.solve_times_s)],
-        "daqp_solve_ms_p50_p99": [v * 1e3 for v in _pct(solve_s)],
-        "daqp_update_solve_ms_p50_p99": [
-            v * 1e3 for v in _pct([a + b for a, b in zip(update_s, solve_s, strict=True)])
-        ],
+        "daqp_solve_ms_p50_p99": [v * 1e3 for v in _pct([q[1] for q in qp_s])],
+        "daqp_update_solve_ms_p50_p99": [v * 1e3 for v in _pct([q[0] + q[1] for q in qp_s])],
         "mpc_open_loop_fallbacks": int(fb.get("shifted", 0) + fb.get("brake", 0)),
     }
 
@@ -217,15 +193,18 @@ def _bare_tick_rtf(seconds: float) -> float:
     return seconds / (time.perf_counter() - t0)
 
 
-def _timed_daqp() -> list[float]:
-    """Make every ``daqp.Model`` of this process time its ``update`` + ``solve`` pairs (s),
-    appended to the returned list: the solver's own share of an MPC run."""
+def _timed_daqp() -> list[tuple[float, float]]:
+    """Make every ``daqp.Model`` of this process time its solves: each ``solve`` appends
+    ``(update_s, solve_s)`` to the returned list, ``update_s`` the ``update`` since the
+    previous solve of that model (0 after a fresh setup): the solver's own share of a run."""
     import daqp
 
-    spent: list[float] = []
-    base = daqp.Model
+    spent: list[tuple[float, float]] = []
+    base = getattr(daqp.Model, "untimed", daqp.Model)
 
     class TimedModel(base):
+        untimed = base
+
         def update(self, **kw):  # noqa: ANN003, D102
             t0 = time.perf_counter()
             out = super().update(**kw)
@@ -235,7 +214,7 @@ def _timed_daqp() -> list[float]:
         def solve(self):  # noqa: D102
             t0 = time.perf_counter()
             out = super().solve()
-            spent.append(time.perf_counter() - t0 + getattr(self, "_t_update", 0.0))
+            spent.append((getattr(self, "_t_update", 0.0), time.perf_counter() - t0))
             self._t_update = 0.0
             return out
 
@@ -256,7 +235,6 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
     res = run_closed_loop(cues, washout)
     t1 = time.perf_counter()
     n_qp = len(qp_s)
-    bare.append(_bare_tick_rtf(BARE_BESIDE_LOOP_S))
     outputs.write_run_outputs(res, out / "min", rrd=False, png=False)
     t2, c2 = time.perf_counter(), time.thread_time()
     import matplotlib.pyplot  # noqa: F401 - the one-off import, timed apart
@@ -267,6 +245,7 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
     t3 = time.perf_counter()
     outputs.write_run_outputs(res, out / "all", rrd=True, png=True)
     t4 = time.perf_counter()
+    bare.append(_bare_tick_rtf(BARE_BESIDE_LOOP_S))
     m = res.metrics
     dur = float(m["duration_s"])
     solver = m.get("solver") or {}
@@ -280,7 +259,7 @@ def sec_loop(scenario: str, washout: str, out: Path) -> dict:
         "kernel_start_s": kernel_start_s,
         "outputs_all_s": t4 - t3,
         "bare_tick_rtf": 0.5 * (bare[0] + bare[1]),
-        "qp_update_solve_ms_p50": _pct(qp_s[:n_qp])[0] * 1e3 if n_qp else 0.0,
+        "qp_update_solve_s": float(sum(u + v for u, v in qp_s[:n_qp])),
         "rtf_min": dur / (t2 - t0),
         "rtf_min_cpu": dur / (c2 - c0),
         "rtf_all": dur / (t1 - t0 + t4 - t3),
@@ -363,8 +342,9 @@ def sec_help(repeat: int) -> dict:
 
 
 def sec_warm(washouts: list[str]) -> dict:
-    """A short closed loop per washout (park tail included) and a few MPC steps, so that the
-    compiled kernels of a tree are in its cache before anything is timed."""
+    """A short closed loop (park tail included) with the classical washout, the MPC (which
+    sections c and d step) and any other washout asked for, so that the compiled kernels of a
+    tree are in its cache before anything is timed."""
     from stewart_twin.cues import AircraftCues
     from stewart_twin.cues.scenario import resolve_scenario, scenario_cues
     from stewart_twin.loop import run_closed_loop
@@ -373,7 +353,7 @@ def sec_warm(washouts: list[str]) -> dict:
     n = int(round(3.0 / DT))
     short = AircraftCues(c.name, c.t_s[:n], c.f_mps2[:n], c.omega_rad_s[:n])
     t0 = time.perf_counter()
-    for wo in washouts:
+    for wo in dict.fromkeys(["classical", "mpc", *washouts]):
         run_closed_loop(short, wo)
     return {"warm_s": time.perf_counter() - t0}
 
@@ -440,12 +420,10 @@ def _fmt_pair(v: list[float], unit: str = "") -> str:
 def _floor_rtf(loop: dict) -> float:
     """x real time of a loop in which only the physics and the solver cost anything, both
     measured in the loop's own process: bare ``mj_step(nstep=10)`` (mean of the rates just
-    before and just after the run) for every twin tick, the park tail included, and DAQP's
-    ``update`` + ``solve`` (p50 over the run) for every cue period."""
+    before and just after the run) for every twin tick, the park tail included, and the time
+    DAQP's ``update`` + ``solve`` took over the run."""
     tick_s = DT / loop["bare_tick_rtf"]
-    n_cue = loop["duration_s"] / DT
-    qp_s = loop["qp_update_solve_ms_p50"] * 1e-3
-    return loop["duration_s"] / (loop["ticks"] * tick_s + n_cue * qp_s)
+    return loop["duration_s"] / (loop["ticks"] * tick_s + loop["qp_update_solve_s"])
 
 
 def _report(label: str, micro: dict, loops: dict) -> list[tuple[str, str]]:
