@@ -130,11 +130,20 @@ def euler_from_entries(
 
 
 @register_jitable
+def flip_conjugate_entries(r: Any) -> tuple[Any, ...]:
+    """The 9 row-major entries of ``FLIP R FLIP`` from those of ``R``: a rotation between the
+    aircraft convention and MuJoCo's world axes, either way (it is its own inverse). FLIP
+    flips axes 1 and 2, so the entries with exactly one flipped index change sign. On floats,
+    arrays and inside compiled kernels."""
+    return (r[0], -r[1], -r[2], -r[3], r[4], r[5], -r[6], r[7], r[8])
+
+
+@register_jitable
 def aircraft_euler_of_world_matrix(r_world: Any) -> tuple[float, float, float]:
     """Aircraft-convention Euler angles of a platform -> world rotation in MuJoCo axes, given
-    as its 9 row-major entries: the angles of ``FLIP R FLIP`` (the entries with exactly one
-    flipped index change sign)."""
-    return euler_from_entries(r_world[0], -r_world[3], -r_world[6], r_world[7], r_world[8])
+    as its 9 row-major entries: the angles of :func:`flip_conjugate_entries` of it."""
+    r = flip_conjugate_entries(r_world)
+    return euler_from_entries(r[0], r[3], r[6], r[7], r[8])
 
 
 @register_jitable

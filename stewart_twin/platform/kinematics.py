@@ -37,7 +37,7 @@ from stewart_twin.core.frames import (
     FLIP,
     euler_matrix_entries,
     euler_trig,
-    matrix_from_trig,
+    flip_conjugate_entries,
 )
 from stewart_twin.core.limits import DOF_NAMES, TABLE4, WorkspaceLimits
 
@@ -156,7 +156,6 @@ GEOMETRY = StewartGeometry()
 
 
 _SIGN = np.diag(FLIP).copy()  # FLIP as a sign vector (it is diagonal)
-_SIGN_OUTER = np.outer(_SIGN, _SIGN)  # FLIP @ R @ FLIP == R * _SIGN_OUTER
 
 
 def pose_to_world(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> tuple[F64, F64]:
@@ -175,18 +174,11 @@ def pose_to_world(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> tuple[F6
     r_world : ndarray (..., 3, 3)
         Rotation platform -> world, ``R_w = FLIP T_L FLIP``.
     """
-    t, r, _trig = _world(np.asarray(pose, dtype=float), geom)
-    return t, r
-
-
-def _world(p: F64, geom: StewartGeometry) -> tuple[F64, F64, tuple[F64, ...]]:
-    """:func:`pose_to_world` of poses ``p`` (..., 6), and the :func:`euler_trig` of them."""
+    p = np.asarray(pose, dtype=float)
     t = p[..., :3] * _SIGN
     t[..., 2] += geom.neutral_height_m
-    trig = euler_trig(p[..., 3:])
-    r = matrix_from_trig(trig, p.shape[:-1])
-    r *= _SIGN_OUTER
-    return t, r, trig
+    entries = flip_conjugate_entries(euler_matrix_entries(*euler_trig(p[..., 3:])))
+    return t, np.stack(entries, axis=-1).reshape(p.shape[:-1] + (3, 3))
 
 
 def _cross(a: F64, b: F64) -> F64:
@@ -220,11 +212,8 @@ def _ik(poses: F64, base: F64, plat: F64, h0: float, with_jac: bool) -> tuple[F6
         x, y, z, phi, th, psi = poses[k]
         cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
         cp, sp = math.cos(psi), math.sin(psi)
-        m = euler_matrix_entries(cf, sf, ct, st, cp, sp)
-        # R_w = FLIP T_L FLIP: the entries with exactly one flipped index change sign
-        r00, r01, r02 = m[0], -m[1], -m[2]
-        r10, r11, r12 = -m[3], m[4], m[5]
-        r20, r21, r22 = -m[6], m[7], m[8]
+        m = flip_conjugate_entries(euler_matrix_entries(cf, sf, ct, st, cp, sp))  # R_w
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = m
         tx, ty, tz = x, -y, -z + h0
         # E with its rows flipped (world omega from aircraft Euler rates)
         e00, e01 = ct * cp, -sp
