@@ -696,22 +696,8 @@ def _step(
             for j in range(3):
                 acc += td[i, j] * a_i[j]
             (x, v, a)[order][axis] = acc
-    ra, rb, rc, rd, tia, tib, rate_limit, acc_limit, dt_s = rot_coef
-    ang, rate = _rotational_step(
-        rot_state,
-        beta,
-        w_s[0],
-        _tilt_rows(f_s)[0],
-        ra,
-        rb,
-        rc,
-        rd,
-        tia,
-        tib,
-        rate_limit,
-        acc_limit,
-        dt_s,
-    )
+    ang, rate = _rotational_step(rot_state, beta, w_s[0], _tilt_rows(f_s)[0], *rot_coef)
+    dt_s = rot_coef[-1]
     for j in range(3):
         x[3 + j] = ang[j]
         v[3 + j] = rate[j]
