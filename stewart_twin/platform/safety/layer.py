@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from stewart_twin.core.errors import ConvergenceError
@@ -40,11 +41,17 @@ from stewart_twin.platform.kinematics import (
     forward_kinematics,
     leg_lengths,
 )
-from stewart_twin.platform.safety.leg_stage import LegBackstop, LegPlanner
+from stewart_twin.platform.safety.leg_stage import (
+    LegBackstop,
+    LegPlanner,
+    backstop_step,
+    one_pose_legs,
+    plan_velocity,
+)
 from stewart_twin.platform.safety.monitor import InterventionLog
 from stewart_twin.platform.safety.params import SafetyParams
 from stewart_twin.platform.safety.park import ParkScheduler
-from stewart_twin.platform.safety.pose_stage import PoseStage
+from stewart_twin.platform.safety.pose_stage import PoseStage, pose_velocity
 from stewart_twin.washout.base import PoseCommand
 
 F64 = NDArray[np.float64]
@@ -106,6 +113,40 @@ def _screen(cmd: PoseCommand | None) -> F64 | None:
     except (TypeError, ValueError, AttributeError):
         ok = False
     return pose if ok else None
+
+
+@njit(cache=True)
+def limit_step(
+    x: F64,
+    v: F64,
+    target_prev: F64,
+    target: F64,
+    legs: F64,
+    lv_prev: F64,
+    pose_args: tuple,
+    plan_args: tuple,
+    backstop_args: tuple,
+) -> tuple[F64, F64, F64, tuple[bool, ...], bool]:
+    """Pose stage, leg planner and leg backstop of one step, compiled from their kernels.
+
+    From pose ``x``, pose velocity ``v``, legs ``legs`` moving at ``lv_prev`` towards
+    ``target``: the pose reached (before any forward kinematics of limited legs), the leg
+    lengths and velocities, the flags (pose position, velocity, acceleration; rod brake, leg
+    speed, leg acceleration; backstop, rod clip), and whether the platform is stuck at rest
+    (:meth:`LegPlanner.limit` may then move it towards neutral instead). The arguments after
+    the state are the stages' ``kernel_args``.
+    """
+    dt = backstop_args[-1]
+    v_a, f_pos, f_vel, f_acc, lo_b, hi_b = pose_velocity(x, v, target_prev, target, *pose_args)
+    legs_a = one_pose_legs(x + v_a * dt, plan_args[1], plan_args[2], plan_args[3])
+    v_plan, legs_des, f_rod, f_lv, f_la, stuck = plan_velocity(
+        x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b, *plan_args
+    )
+    pose_new = x + v_plan * dt
+    legs_new, v_new, changed, clip = backstop_step(
+        legs, lv_prev, (legs_des - legs) / dt, *backstop_args
+    )
+    return pose_new, legs_new, v_new, (f_pos, f_vel, f_acc, f_rod, f_lv, f_la, changed, clip), stuck
 
 
 class SafetyLayer:
@@ -327,48 +368,35 @@ class SafetyLayer:
         self._k += 1
         auth, bad_authority = self._authority(authority)
         target, held_clipped, cmd_flags = self._target(cmd, auth)
-
-        leg_flags = (False, False, False)
         unstuck = False
         if self._estopped:
-            legs_des_vel = self.backstop.estop_velocity(self._leg_vel)
-            pose_flags = (False, False, False)
+            stop_vel = self.backstop.estop_velocity(self._leg_vel)
+            legs_new, v_new, changed, clip = self.backstop.step(self._legs, self._leg_vel, stop_vel)
+            limits = (False, False, False, False, False, False, changed, clip)
+            pose_new = self._pose + self._pose_vel * dt  # the guess of the FK below
         else:
-            v_pose, pose_flags, lo_b, hi_b = self.pose_stage.velocity(
-                self._pose, self._pose_vel, self._target_prev, target
-            )
-            pose_new = self._pose + v_pose * dt
-            legs_des = leg_lengths(pose_new, self.geometry)
-            plan = self.planner.limit(
+            pose_new, legs_new, v_new, limits, stuck = limit_step(
                 self._pose,
                 self._pose_vel,
+                self._target_prev,
+                target,
                 self._legs,
                 self._leg_vel,
-                v_pose,
-                legs_des,
-                lo_b,
-                hi_b,
-                may_unstick=self.park.park_requested or self.park.fault,
+                self.pose_stage.kernel_args,
+                self.planner.kernel_args,
+                self.backstop.kernel_args,
             )
-            v_pose, legs_des, leg_flags, unstuck = plan
-            if leg_flags[0] or leg_flags[1] or leg_flags[2]:
-                pose_new = self._pose + v_pose * dt
-            legs_des_vel = (legs_des - self._legs) / dt
+            if stuck and (self.park.park_requested or self.park.fault):
+                pose_new, legs_new, v_new, limits, unstuck = self._unstick(target)
         self._target_prev = target
-
-        v_new, changed = self.backstop.limit(self._legs, self._leg_vel, legs_des_vel)
-        legs_new = self._legs + v_new * dt
-        legs_new, clip = self.backstop.clip(legs_new)
-        if clip:
-            v_new = (legs_new - self._legs) / dt
+        changed, clip = limits[6], limits[7]
 
         # commanded pose
         fk_fail = False
         if self._estopped or changed or clip:
-            guess = self._pose + self._pose_vel * dt if self._estopped else pose_new
-            fk = self._fk(legs_new, guess)
+            fk = self._fk(legs_new, pose_new)
             fk_fail = fk is None
-            pose_out = fk if fk is not None else guess
+            pose_out = fk if fk is not None else pose_new
         else:
             pose_out = pose_new
         self.log.flags(
@@ -376,9 +404,8 @@ class SafetyLayer:
             (
                 bad_authority,
                 *cmd_flags,
-                pose_flags[0] or held_clipped,
-                *pose_flags[1:],
-                *leg_flags,
+                limits[0] or held_clipped,
+                *limits[1:6],
                 unstuck,
                 changed,
                 clip,
@@ -392,6 +419,31 @@ class SafetyLayer:
         self._leg_vel = v_new
         self._legs = legs_new
         return LegCommand(legs_new.copy(), v_new.copy(), pose_out.copy(), leg_acc)
+
+    def _unstick(self, target: F64) -> tuple[F64, F64, F64, tuple[bool, ...], bool]:
+        """:func:`limit_step` stage by stage for a platform stuck at rest while parking or
+        washing back after a fault, with :meth:`LegPlanner.limit`'s move towards neutral."""
+        dt = self.dt_s
+        v_pose, pose_flags, lo_b, hi_b = self.pose_stage.velocity(
+            self._pose, self._pose_vel, self._target_prev, target
+        )
+        legs_des = leg_lengths(self._pose + v_pose * dt, self.geometry)
+        plan = self.planner.limit(
+            self._pose,
+            self._pose_vel,
+            self._legs,
+            self._leg_vel,
+            v_pose,
+            legs_des,
+            lo_b,
+            hi_b,
+            may_unstick=True,
+        )
+        pose_new = self._pose + plan.pose_vel * dt
+        legs_des_vel = (plan.legs - self._legs) / dt
+        legs_new, v_new, changed, clip = self.backstop.step(self._legs, self._leg_vel, legs_des_vel)
+        limits = (*pose_flags, *plan.flags, changed, clip)
+        return pose_new, legs_new, v_new, limits, plan.unstuck
 
     def _fk(self, lengths: F64, guess: F64) -> F64 | None:
         """Pose of the limited legs near ``guess`` (chord Newton first); ``None`` on failure."""
@@ -413,11 +465,8 @@ class SafetyLayer:
         """If anything unexpected happened: brake the legs along the curves and hold."""
         self._estopped = True
         try:
-            v_new, _ = self.backstop.limit(
-                self._legs, self._leg_vel, self.backstop.estop_velocity(self._leg_vel)
-            )
-            legs_new = np.clip(self._legs + v_new * self.dt_s, self.leg_min_m, self.leg_max_m)
-            v_new = (legs_new - self._legs) / self.dt_s
+            stop_vel = self.backstop.estop_velocity(self._leg_vel)
+            legs_new, v_new, _, _ = self.backstop.step(self._legs, self._leg_vel, stop_vel)
             self._legs, self._leg_vel = legs_new, v_new
         except Exception:
             v_new = np.zeros(6)

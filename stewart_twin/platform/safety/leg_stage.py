@@ -25,14 +25,26 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from stewart_twin.platform.kinematics import StewartGeometry, leg_lengths, pose_rate_jacobian
-from stewart_twin.platform.safety.braking import BoxLimiter, clip_to_box
+from stewart_twin.platform.kinematics import (
+    StewartGeometry,
+    _ik,
+    leg_lengths,
+    pose_rate_jacobian,
+)
+from stewart_twin.platform.safety.braking import BoxLimiter, box_bounds, clip_to_box
 from stewart_twin.platform.safety.params import SafetyParams
 from stewart_twin.platform.safety.pose_stage import TOL
 
 F64 = NDArray[np.float64]
 
-__all__ = ["LegBackstop", "LegPlan", "LegPlanner"]
+__all__ = [
+    "LegBackstop",
+    "LegPlan",
+    "LegPlanner",
+    "backstop_step",
+    "one_pose_legs",
+    "plan_velocity",
+]
 
 _UNSTICK_LEG_SPEED_MPS = 0.005  # fastest leg of an "unstick" step (gentle: below perception)
 _PLAN_HEADROOM = 0.995  # the planner keeps 0.5 % below the leg speed and acceleration bounds
@@ -92,12 +104,24 @@ class LegPlanner:
         self.plan_margin_m = 0.5 * params.rod_margin_m
         self._lo = leg_min_m + self.plan_margin_m
         self._hi = leg_max_m - self.plan_margin_m
-        self._inv_a4 = inv_acc
         self._a_rod = params.rod_brake_acc_mps2
         self._vmax = _PLAN_HEADROOM * params.leg_vel_max_mps
         self._dvmax = _PLAN_HEADROOM * (params.leg_acc_max_mps2 * dt_s)
-        self._s_grid = np.linspace(-1.0, 1.0, 49)[:, None]  # 1/24 steps
-        self._cond_args = (inv_acc, self._a_rod, dt_s, self._lo, self._hi, self._vmax, self._dvmax)
+        # candidate grid of 1/24 steps; the arguments of plan_velocity after the step's state
+        self.kernel_args = (
+            np.linspace(-1.0, 1.0, 49),
+            geometry.base_joints_m,
+            geometry.platform_joints_m,
+            geometry.neutral_height_m,
+            inv_acc,
+            self._a_rod,
+            dt_s,
+            self._inv_dt,
+            self._lo,
+            self._hi,
+            self._vmax,
+            self._dvmax,
+        )
         self._neutral_legs = neutral_legs
 
     def limit(
@@ -144,40 +168,14 @@ class LegPlanner:
         legs, lv_prev : ndarray (6,)
             Current leg lengths (m) and leg velocities (m/s).
         """
-        dt, inv_dt = self.dt_s, self._inv_dt
-        inv_a4, a_rod = self._inv_a4, self._a_rod
-        lv_a = (legs_a - legs) * inv_dt
-        ok = _leg_conditions(legs, lv_a[None], v_a[None], lv_prev, *self._cond_args)[:, 0]
-        ok_rod, ok_vel, ok_acc = ok.tolist()
-        f_rod, f_vel, f_acc = not ok_rod, not ok_vel, not ok_acc
-        if not (f_rod or f_vel or f_acc):
-            return LegPlan(v_a, legs_a, (False, False, False))
-        t4 = float((np.abs(v) * inv_a4).max())
-        t0 = max(t4, float(np.abs(lv_prev).max()) / a_rod)
-        v_b = v * max(0.0, 1.0 - dt / t0) if t0 > 0.0 else np.zeros(6)
-        v_c = v * max(0.0, 1.0 - dt / t4) if t4 > 0.0 else np.zeros(6)
-        v_b = np.minimum(np.maximum(v_b, lo_b), hi_b)
-        v_c = np.minimum(np.maximum(v_c, lo_b), hi_b)
-        geom = self.geometry
-        lv_b = (leg_lengths(x + v_b * dt, geom) - legs) * inv_dt
-        lv_c = (leg_lengths(x + v_c * dt, geom) - legs) * inv_dt
-        # candidates: s in [-1, 0] from v_c to v_b, s in [0, 1] from v_b to v_a
-        s = self._s_grid
-        vv = np.where(s >= 0.0, v_b + s * (v_a - v_b), v_b - s * (v_c - v_b))
-        lv = np.where(s >= 0.0, lv_b + s * (lv_a - lv_b), lv_b - s * (lv_c - lv_b))
-        ok_rod, ok_vel, ok_acc = _leg_conditions(legs, lv, vv, lv_prev, *self._cond_args)
-        ok = ok_rod & ok_vel & ok_acc
-        if bool(ok.any()):
-            k = int(np.flatnonzero(ok)[-1])
-        elif bool(ok_rod.any()):
-            k = int(np.flatnonzero(ok_rod)[-1])
-        else:
-            k = 0
-        v_new = vv[k].copy()
-        unstuck = False
-        if may_unstick and float(np.abs(v_new).max()) <= 1e-12 and float(np.abs(v_a).max()) > 1e-12:
+        v_new, legs_new, f_rod, f_vel, f_acc, stuck = plan_velocity(
+            x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b, *self.kernel_args
+        )
+        flags = (f_rod, f_vel, f_acc)
+        if may_unstick and stuck:
             v_new, unstuck = self._unstick(x, legs, lo_b, hi_b, lv_prev)
-        return LegPlan(v_new, leg_lengths(x + v_new * dt, geom), (f_rod, f_vel, f_acc), unstuck)
+            return LegPlan(v_new, leg_lengths(x + v_new * self.dt_s, self.geometry), flags, unstuck)
+        return LegPlan(v_new, legs_new, flags)
 
     def _unstick(self, x: F64, legs: F64, lo_b: F64, hi_b: F64, lv_prev: F64) -> tuple[F64, bool]:
         """Pose velocity moving all legs linearly towards neutral, within every bound."""
@@ -224,18 +222,14 @@ class LegBackstop:
         self.leg_min_m, self.leg_max_m = leg_min_m, leg_max_m
         self._estop_dv = params.estop_acc_mps2 * dt_s
         self._tol = TOL * params.leg_vel_max_mps
+        self.kernel_args = (*self.box.kernel_args, self._tol, dt_s)
+        """The arguments of :func:`backstop_step` after the step's state."""
 
-    def limit(self, legs: F64, v: F64, v_des: F64) -> tuple[F64, bool]:
-        """Limit the desired leg velocities ``v_des`` (legs at ``legs``, moving at ``v``).
-
-        Returns the velocities and whether anything was limited.
-        """
-        lo, hi, wall_lo, wall_hi = self.box.bounds(legs, v)
-        return _backstop(v, v_des, lo, hi, wall_lo, wall_hi, self._tol)
-
-    def clip(self, legs: F64) -> tuple[F64, bool]:
-        """Last-resort position clip to the stroke minus the margin, and whether it acted."""
-        return clip_to_box(legs, self.box.lo, self.box.hi)
+    def step(self, legs: F64, v: F64, v_des: F64) -> tuple[F64, F64, bool, bool]:
+        """Legs at ``legs`` moving at ``v`` asked for velocities ``v_des`` (m/s): the next
+        lengths (m) and velocities (m/s), whether the velocities were limited and whether
+        the last-resort position clip acted (:func:`backstop_step`)."""
+        return backstop_step(legs, v, v_des, *self.kernel_args)
 
     def estop_velocity(self, v: F64) -> F64:
         """Leg velocities of the next emergency-stop step: all legs slow down together."""
@@ -243,6 +237,107 @@ class LegBackstop:
         if vmax <= 0.0:
             return np.zeros(6)
         return v * max(0.0, 1.0 - self._estop_dv / vmax)
+
+
+@njit(cache=True)
+def one_pose_legs(pose: F64, base: F64, plat: F64, h0: float) -> F64:
+    """Leg lengths (6,) of one pose (6,): the IK kernel's bits."""
+    return _ik(np.ascontiguousarray(pose).reshape(1, 6), base, plat, h0, False)[2][0]
+
+
+@njit(cache=True)
+def _blend(a: F64, b: F64, s: float) -> F64:
+    """``a + s (b - a)`` entry by entry (the candidates' path)."""
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = a[i] + s * (b[i] - a[i])
+    return out
+
+
+@njit(cache=True)
+def _braked(v: F64, t: float, dt: float, lo_b: F64, hi_b: F64) -> F64:
+    """Proportional braking of ``v`` over ``t`` for one step (none left if ``t <= 0``),
+    within this step's Table 4 bounds."""
+    out = np.zeros(v.shape[0])
+    if t > 0.0:
+        out = v * max(0.0, 1.0 - dt / t)
+    for i in range(v.shape[0]):
+        out[i] = min(max(out[i], lo_b[i]), hi_b[i])
+    return out
+
+
+@njit(cache=True)
+def plan_velocity(
+    x: F64,
+    v: F64,
+    legs: F64,
+    lv_prev: F64,
+    v_a: F64,
+    legs_a: F64,
+    lo_b: F64,
+    hi_b: F64,
+    s_grid: F64,
+    base: F64,
+    plat: F64,
+    h0: float,
+    inv_a4: F64,
+    a_rod: float,
+    dt: float,
+    inv_dt: float,
+    lo: float,
+    hi: float,
+    vmax: float,
+    dvmax: float,
+) -> tuple[F64, F64, bool, bool, bool, bool]:
+    """:meth:`LegPlanner.limit` before any unsticking, compiled: the pose velocity, its legs,
+    the (rod, speed, acceleration) flags of the request, and whether the platform is stuck
+    (no admissible motion along a request that moves)."""
+    n = v_a.shape[0]
+    lv_a = (legs_a - legs) * inv_dt
+    ok = _leg_conditions(
+        legs, lv_a.reshape(1, n), v_a.reshape(1, n), lv_prev, inv_a4, a_rod, dt, lo, hi, vmax, dvmax
+    )
+    f_rod, f_vel, f_acc = not ok[0, 0], not ok[1, 0], not ok[2, 0]
+    if not (f_rod or f_vel or f_acc):
+        return v_a.copy(), legs_a.copy(), False, False, False, False
+    t4 = 0.0
+    lv_max = 0.0
+    for i in range(n):
+        t4 = max(t4, abs(v[i]) * inv_a4[i])
+        lv_max = max(lv_max, abs(lv_prev[i]))
+    v_b = _braked(v, max(t4, lv_max / a_rod), dt, lo_b, hi_b)
+    v_c = _braked(v, t4, dt, lo_b, hi_b)
+    lv_b = (one_pose_legs(x + v_b * dt, base, plat, h0) - legs) * inv_dt
+    lv_c = (one_pose_legs(x + v_c * dt, base, plat, h0) - legs) * inv_dt
+    # candidates: s in [-1, 0] from v_c to v_b, s in [0, 1] from v_b to v_a
+    k_n = s_grid.shape[0]
+    vv = np.empty((k_n, n))
+    lv = np.empty((k_n, n))
+    for k in range(k_n):
+        s = s_grid[k]
+        if s >= 0.0:
+            vv[k] = _blend(v_b, v_a, s)
+            lv[k] = _blend(lv_b, lv_a, s)
+        else:
+            vv[k] = _blend(v_b, v_c, -s)
+            lv[k] = _blend(lv_b, lv_c, -s)
+    ok = _leg_conditions(legs, lv, vv, lv_prev, inv_a4, a_rod, dt, lo, hi, vmax, dvmax)
+    pick, pick_rod = 0, -1
+    for k in range(k_n):
+        if ok[0, k]:
+            pick_rod = k
+            if ok[1, k] and ok[2, k]:
+                pick = k
+    if not (ok[0, pick] and ok[1, pick] and ok[2, pick]):
+        pick = max(pick_rod, 0)
+    v_new = vv[pick].copy()
+    v_new_max = 0.0
+    v_a_max = 0.0
+    for i in range(n):
+        v_new_max = max(v_new_max, abs(v_new[i]))
+        v_a_max = max(v_a_max, abs(v_a[i]))
+    stuck = v_new_max <= 1e-12 and v_a_max > 1e-12
+    return v_new, one_pose_legs(x + v_new * dt, base, plat, h0), f_rod, f_vel, f_acc, stuck
 
 
 @njit(cache=True)
@@ -320,3 +415,29 @@ def _backstop(
         # the walls win over everything else (only matters if rounding made bounds cross)
         v_new[i] = min(max(x, wall_lo[i]), wall_hi[i])
     return v_new, True
+
+
+@njit(cache=True)
+def backstop_step(
+    legs: F64,
+    v: F64,
+    v_des: F64,
+    lo: F64,
+    hi: F64,
+    v_max: F64,
+    dv: F64,
+    two_a: F64,
+    inv_dt: float,
+    d_crit: F64,
+    tol: float,
+    dt: float,
+) -> tuple[F64, F64, bool, bool]:
+    """One backstop step, compiled: the box bounds of the stroke minus the margin, the limited
+    velocities, the lengths they reach clipped to that stroke (the velocities then follow the
+    clip), and whether the limit and the clip acted."""
+    b_lo, b_hi, w_lo, w_hi = box_bounds(lo, hi, v_max, dv, two_a, inv_dt, d_crit, legs, v)
+    v_new, changed = _backstop(v, v_des, b_lo, b_hi, w_lo, w_hi, tol)
+    legs_new, clip = clip_to_box(legs + v_new * dt, lo, hi)
+    if clip:
+        v_new = (legs_new - legs) / dt
+    return legs_new, v_new, changed, clip

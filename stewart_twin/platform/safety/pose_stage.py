@@ -24,7 +24,7 @@ from stewart_twin.platform.safety.braking import (
 
 F64 = NDArray[np.float64]
 
-__all__ = ["TOL", "PoseStage"]
+__all__ = ["TOL", "PoseStage", "pose_velocity"]
 
 TOL = 1e-9
 """Relative tolerance for deciding that a bound was active."""
@@ -54,6 +54,15 @@ class PoseStage:
         self._app_small = float((a_app * dt_s * dt_s).min())
         self._tol_v = np.broadcast_to(TOL * self.box.v_max, n).copy()
         self._dv_tol = np.broadcast_to(self.box.dv * (1.0 + TOL), n).copy()
+        self.kernel_args = (
+            *self.box.kernel_args,
+            self._app_small,
+            self._app_dv,
+            self._app_2a,
+            self._tol_v,
+            self._dv_tol,
+        )
+        """The arguments of :func:`pose_velocity` after the step's state."""
 
     def clip(self, pose: F64) -> tuple[F64, bool]:
         """``pose`` clipped to the Table 4 box, and whether it was outside."""
@@ -75,23 +84,14 @@ class PoseStage:
         lo, hi : ndarray (6,)
             The velocity bounds of this step (for the leg planner's candidates).
         """
-        v_new, f_pos, f_vel, f_acc, lo, hi = _pose_velocity(
-            x,
-            v,
-            target_prev,
-            target,
-            *self.box.kernel_args,
-            self._app_small,
-            self._app_dv,
-            self._app_2a,
-            self._tol_v,
-            self._dv_tol,
+        v_new, f_pos, f_vel, f_acc, lo, hi = pose_velocity(
+            x, v, target_prev, target, *self.kernel_args
         )
         return v_new, (f_pos, f_vel, f_acc), lo, hi
 
 
 @njit(cache=True)
-def _pose_velocity(
+def pose_velocity(
     x: F64,
     v: F64,
     target_prev: F64,
