@@ -552,3 +552,41 @@ def test_clip_to_box_reports_a_change() -> None:
     assert changed and np.array_equal(out, np.clip(x, lo, hi))
     out, changed = clip_to_box(np.clip(x, lo, hi), lo, hi)
     assert not changed
+
+
+def test_compiled_step_equals_the_stages_one_by_one() -> None:
+    """``limit_step`` (the step's one compiled call) gives the bits and flags of the pose stage,
+    the leg planner and the backstop called one after the other, on the states of a stream
+    that drives every limit (Table 4 box, rod braking, leg speed and acceleration)."""
+    from stewart_twin.platform.safety.layer import limit_step
+
+    layer = SafetyLayer(dt_s=0.01)
+    dt = layer.dt_s
+    rng = np.random.default_rng(11)
+    z = np.zeros(6)
+    seen = np.zeros(8, dtype=bool)
+    for k in range(1500):
+        pose = np.sin(2 * np.pi * 0.5 * k * dt) * np.array([1.5, 1.5, 1.0, 0.8, 0.8, 1.2])
+        if k % 150 == 0:
+            pose = rng.normal(size=6)
+        target, _, _ = layer._target(PoseCommand(pose, z, z), 1.0)
+        state = (layer._pose, layer._pose_vel, layer._target_prev, target)
+        legs, lv = layer._legs, layer._leg_vel
+        pose_new, legs_new, v_new, flags, _ = limit_step(
+            *state,
+            legs,
+            lv,
+            layer.pose_stage.kernel_args,
+            layer.planner.kernel_args,
+            layer.backstop.kernel_args,
+        )
+        v_pose, pose_flags, lo_b, hi_b = layer.pose_stage.velocity(*state)
+        legs_a = leg_lengths(state[0] + v_pose * dt)
+        plan = layer.planner.limit(*state[:2], legs, lv, v_pose, legs_a, lo_b, hi_b, False)
+        ref = layer.backstop.step(legs, lv, (plan.legs - legs) / dt)
+        assert np.array_equal(pose_new, state[0] + plan.pose_vel * dt)
+        assert np.array_equal(legs_new, ref[0]) and np.array_equal(v_new, ref[1])
+        assert flags == (*pose_flags, *plan.flags, ref[2], ref[3])
+        seen |= flags
+        layer.step(PoseCommand(pose, z, z))
+    assert seen[1:6].all()  # Table 4 speed and acceleration, and every planner limit acted
