@@ -343,7 +343,7 @@ class StewartTwin:
         stride = int(adr[1] - adr[0])
         if not np.all(np.diff(adr) == stride) or stride < 1:
             raise ValueError("StewartTwin: leg actuators' controls must be evenly interleaved")
-        # Strided views into data.ctrl (rebuilt with MjData in _bind_views).
+        # Strided views into data.ctrl (made once: the MjData lives as long as the twin).
         self._ctrl_slice = slice(int(adr[0]), int(adr[-1]) + 1, stride)
         self._act_ids = act_ids
         self._act_adr = m.actuator_actadr[act_ids]
@@ -418,6 +418,10 @@ class StewartTwin:
         self._warning_counts = self.data.warning.number  # views into the data, made once
         self._qpos = self.data.qpos
         d = self.data
+        self._opt = m.opt
+        self._ctrl = d.ctrl
+        self._warmstart = d.qacc_warmstart
+        self._state0_row = self._state0[0]
         self._views = (d.site_xpos, d.sensordata, d.qvel, d.actuator_force)
         self._lo = self.leg_range_m[:, 0].copy()
         self._hi = self.leg_range_m[:, 1].copy()
@@ -545,7 +549,8 @@ class StewartTwin:
         m, d = self.model, self.data
         # Sensors are evaluated once, by the mj_forward below, not in every substep: they do not
         # feed back into the dynamics, so the substeps need not pay for them.
-        m.opt.disableflags |= self._dsbl_sensor
+        opt = self._opt
+        opt.disableflags |= self._dsbl_sensor
         try:
             if self._moving:
                 # Setpoints from the precomputed hand-over/extrapolation schedule (see
@@ -559,13 +564,13 @@ class StewartTwin:
                     k0, k1 = 0, n_steps
                 base = 0  # rollout restarts the data (warnings included) from its state
                 self._run_schedule(ctrl[k0:k1], n_steps)
-                d.ctrl[:] = ctrl[k1]
+                self._ctrl[:] = ctrl[k1]
                 self._k += n_steps
             else:
                 base = self._warn_total
                 mujoco.mj_step(m, d, n_steps)
         finally:
-            m.opt.disableflags &= ~self._dsbl_sensor
+            opt.disableflags &= ~self._dsbl_sensor
         total = self._warnings()
         if total != base:
             self._warn_total = total
@@ -632,8 +637,8 @@ class StewartTwin:
                 np.empty((1, n_steps, max(m.nsensordata, 1))),
             )
             self._rollout_out[n_steps] = bufs
-        mujoco.mj_getState(m, d, self._state0[0], self._state_spec)
-        self._warm0[0] = d.qacc_warmstart
+        mujoco.mj_getState(m, d, self._state0_row, self._state_spec)
+        self._warm0[0] = self._warmstart
         self._rollout.rollout(
             [m],
             [d],
@@ -647,4 +652,4 @@ class StewartTwin:
         )
 
     def _warnings(self) -> int:
-        return int(self._warning_counts.sum())
+        return sum(self._warning_counts.tolist())
