@@ -55,6 +55,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from stewart_twin.core.errors import UserError
@@ -83,6 +84,15 @@ class _SafetyLike(Protocol):
     def reset(self) -> None: ...
 
     def step(self, cmd: PoseCommand | None) -> Any: ...
+
+
+@njit(cache=True)
+def _servo_velocity(vel_mps: F64, acc_mps2: F64, half_dt_s: float, limit_mps: float) -> F64:
+    """``vel + acc dt / 2`` clipped to ``+-limit`` (m/s): :meth:`LegStage._sample_velocity`."""
+    out = np.empty(vel_mps.shape[0])
+    for i in range(vel_mps.shape[0]):
+        out[i] = min(max(vel_mps[i] + half_dt_s * acc_mps2[i], -limit_mps), limit_mps)
+    return out
 
 
 class LegStage:
@@ -176,12 +186,12 @@ class LegStage:
         heave response). ``v + a dt / 2`` is the velocity of the constant-acceleration path
         through the samples; the clip keeps it within the twin's slew limit.
         """
-        vel = np.asarray(out.vel_mps, dtype=float)
+        vel = np.ascontiguousarray(out.vel_mps, dtype=float)
         acc = getattr(out, "acc_mps2", None)
-        if acc is not None:
-            vel = vel + 0.5 * self.dt_s * np.asarray(acc, dtype=float)
         lim = self.vel_limit_mps
-        return np.minimum(np.maximum(vel, -lim), lim)  # np.clip, without its dispatch cost
+        if acc is None:
+            return np.minimum(np.maximum(vel, -lim), lim)
+        return _servo_velocity(vel, np.ascontiguousarray(acc, dtype=float), 0.5 * self.dt_s, lim)
 
     def reset(self) -> None:
         """Re-initialise for a new run (platform parked at neutral)."""
