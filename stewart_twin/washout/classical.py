@@ -766,7 +766,7 @@ class ClassicalWashout:
 
     def _limited(self, x: F64, v: F64, a: F64) -> tuple[F64, F64, F64]:
         """Step 6 (the final limiter) on one pose or on rows of poses."""
-        if np.all(x >= self._knee_lo) and np.all(x <= self._knee_hi):
+        if (x >= self._knee_lo).all() and (x <= self._knee_hi).all():
             return x, v, a  # the limiter is the identity here
         lim = self.limits
         return soft_limit(x, v, a, lim.pos_min, lim.pos_max, self.params.limiter_knee)
