@@ -16,7 +16,7 @@ from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.base import CueSample
 from stewart_twin.cues.validation import validate_cues
 from stewart_twin.perception.vestibular import TABLE1
-from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths
+from stewart_twin.platform.kinematics import GEOMETRY, leg_lengths, pose_leg_lengths
 from stewart_twin.platform.safety import (
     COUNTER_KINDS,
     SafetyLayer,
@@ -141,8 +141,10 @@ def test_single_pose_ik_equals_batch_ik_bit_for_bit():
     rng = np.random.default_rng(0)
     poses = rng.normal(size=(50, 6)) * np.array([0.3, 0.3, 0.2, 0.3, 0.3, 0.4])
     batch = leg_lengths(poses)
+    geo = (GEOMETRY.base_joints_m, GEOMETRY.platform_joints_m, GEOMETRY.neutral_height_m)
     for p, ref in zip(poses, batch, strict=True):
         np.testing.assert_array_equal(leg_lengths(p), ref)
+        np.testing.assert_array_equal(pose_leg_lengths(p, *geo), ref)  # the compiled steps' IK
 
 
 # ------------------------------------------------------------------------------ pass-through

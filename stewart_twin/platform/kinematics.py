@@ -52,6 +52,7 @@ __all__ = [
     "inverse_jacobian",
     "leg_lengths",
     "leg_vectors",
+    "pose_leg_lengths",
     "pose_rate_jacobian",
     "lengths_and_jacobian",
     "pose_to_world",
@@ -241,6 +242,13 @@ def _ik(poses: F64, base: F64, plat: F64, h0: float, with_jac: bool) -> tuple[F6
                 jac[k, i, 4] = cx * e01 + cy * e11
                 jac[k, i, 5] = -cz
     return legs, rq, lengths, jac
+
+
+@njit(cache=True)
+def pose_leg_lengths(pose: F64, base: F64, plat: F64, h0: float) -> F64:
+    """Leg lengths (6,) (m) of one pose (6,) inside compiled code: :func:`_ik`'s bits, given the
+    geometry's ``base_joints_m``, ``platform_joints_m`` and ``neutral_height_m``."""
+    return _ik(np.ascontiguousarray(pose).reshape(1, 6), base, plat, h0, False)[2][0]
 
 
 def _ik_of(pose: ArrayLike, geom: StewartGeometry, with_jac: bool) -> tuple[F64, ...]:

@@ -40,12 +40,12 @@ from stewart_twin.platform.kinematics import (
     StewartGeometry,
     forward_kinematics,
     leg_lengths,
+    pose_leg_lengths,
 )
 from stewart_twin.platform.safety.leg_stage import (
     LegBackstop,
     LegPlanner,
     backstop_step,
-    one_pose_legs,
     plan_velocity,
 )
 from stewart_twin.platform.safety.monitor import InterventionLog
@@ -138,7 +138,7 @@ def limit_step(
     """
     dt = backstop_args[-1]
     v_a, f_pos, f_vel, f_acc, lo_b, hi_b = pose_velocity(x, v, target_prev, target, *pose_args)
-    legs_a = one_pose_legs(x + v_a * dt, plan_args[1], plan_args[2], plan_args[3])
+    legs_a = pose_leg_lengths(x + v_a * dt, plan_args[1], plan_args[2], plan_args[3])
     v_plan, legs_des, f_rod, f_lv, f_la, stuck = plan_velocity(
         x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b, *plan_args
     )

@@ -27,8 +27,8 @@ from numpy.typing import NDArray
 
 from stewart_twin.platform.kinematics import (
     StewartGeometry,
-    _ik,
     leg_lengths,
+    pose_leg_lengths,
     pose_rate_jacobian,
 )
 from stewart_twin.platform.safety.braking import BoxLimiter, box_bounds, clip_to_box
@@ -42,7 +42,6 @@ __all__ = [
     "LegPlan",
     "LegPlanner",
     "backstop_step",
-    "one_pose_legs",
     "plan_velocity",
 ]
 
@@ -240,12 +239,6 @@ class LegBackstop:
 
 
 @njit(cache=True)
-def one_pose_legs(pose: F64, base: F64, plat: F64, h0: float) -> F64:
-    """Leg lengths (6,) of one pose (6,): the IK kernel's bits."""
-    return _ik(np.ascontiguousarray(pose).reshape(1, 6), base, plat, h0, False)[2][0]
-
-
-@njit(cache=True)
 def _blend(a: F64, b: F64, s: float) -> F64:
     """``a + s (b - a)`` entry by entry (the candidates' path)."""
     out = np.empty(a.shape[0])
@@ -307,8 +300,8 @@ def plan_velocity(
         lv_max = max(lv_max, abs(lv_prev[i]))
     v_b = _braked(v, max(t4, lv_max / a_rod), dt, lo_b, hi_b)
     v_c = _braked(v, t4, dt, lo_b, hi_b)
-    lv_b = (one_pose_legs(x + v_b * dt, base, plat, h0) - legs) * inv_dt
-    lv_c = (one_pose_legs(x + v_c * dt, base, plat, h0) - legs) * inv_dt
+    lv_b = (pose_leg_lengths(x + v_b * dt, base, plat, h0) - legs) * inv_dt
+    lv_c = (pose_leg_lengths(x + v_c * dt, base, plat, h0) - legs) * inv_dt
     # candidates: s in [-1, 0] from v_c to v_b, s in [0, 1] from v_b to v_a
     k_n = s_grid.shape[0]
     vv = np.empty((k_n, n))
@@ -337,7 +330,7 @@ def plan_velocity(
         v_new_max = max(v_new_max, abs(v_new[i]))
         v_a_max = max(v_a_max, abs(v_a[i]))
     stuck = v_new_max <= 1e-12 and v_a_max > 1e-12
-    return v_new, one_pose_legs(x + v_new * dt, base, plat, h0), f_rod, f_vel, f_acc, stuck
+    return v_new, pose_leg_lengths(x + v_new * dt, base, plat, h0), f_rod, f_vel, f_acc, stuck
 
 
 @njit(cache=True)
