@@ -189,9 +189,12 @@ class LegStage:
         vel = np.ascontiguousarray(out.vel_mps, dtype=float)
         acc = getattr(out, "acc_mps2", None)
         lim = self.vel_limit_mps
-        if acc is None:
-            return np.minimum(np.maximum(vel, -lim), lim)
-        return _servo_velocity(vel, np.ascontiguousarray(acc, dtype=float), 0.5 * self.dt_s, lim)
+        if acc is not None:
+            acc = np.ascontiguousarray(acc, dtype=float)
+            if acc.shape == vel.shape == (6,):
+                return _servo_velocity(vel, acc, 0.5 * self.dt_s, lim)
+            vel = vel + 0.5 * self.dt_s * acc  # another safety layer's shapes: numpy's rules
+        return np.minimum(np.maximum(vel, -lim), lim)
 
     def reset(self) -> None:
         """Re-initialise for a new run (platform parked at neutral)."""

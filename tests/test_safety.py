@@ -556,39 +556,134 @@ def test_clip_to_box_reports_a_change() -> None:
     assert not changed
 
 
-def test_compiled_step_equals_the_stages_one_by_one() -> None:
-    """``limit_step`` (the step's one compiled call) gives the bits and flags of the pose stage,
-    the leg planner and the backstop called one after the other, on the states of a stream
-    that drives every limit (Table 4 box, rod braking, leg speed and acceleration)."""
-    from stewart_twin.platform.safety.layer import limit_step
+def _limit_step_calls(monkeypatch, layer: SafetyLayer, commands) -> list:
+    """Run ``commands`` (PoseCommand or None; "park" begins the park) through ``layer`` and
+    return every call of its compiled step: (arguments, results)."""
+    import stewart_twin.platform.safety.layer as layer_mod
 
-    layer = SafetyLayer(dt_s=0.01)
-    dt = layer.dt_s
+    calls = []
+    kernel = layer_mod.limit_step
+
+    def recording(*args):
+        out = kernel(*args)
+        calls.append((args, out))
+        return out
+
+    monkeypatch.setattr(layer_mod, "limit_step", recording)
+    for c in commands:
+        if isinstance(c, str):
+            layer.begin_park()
+        else:
+            layer.step(c)
+    return calls
+
+
+def _limiting_then_stuck_commands() -> list:
+    """A 0.5 Hz sine beyond the workspace with random jumps (every limit acts, and on some
+    steps no admissible motion along the request is left), then a push towards the heave
+    limit and a park from there to rest."""
     rng = np.random.default_rng(11)
     z = np.zeros(6)
-    seen = np.zeros(8, dtype=bool)
+    out: list = []
     for k in range(1500):
-        pose = np.sin(2 * np.pi * 0.5 * k * dt) * np.array([1.5, 1.5, 1.0, 0.8, 0.8, 1.2])
-        if k % 150 == 0:
-            pose = rng.normal(size=6)
-        target, _, _ = layer._target(PoseCommand(pose, z, z), 1.0)
-        state = (layer._pose, layer._pose_vel, layer._target_prev, target)
-        legs, lv = layer._legs, layer._leg_vel
-        pose_new, legs_new, v_new, flags, _ = limit_step(
-            *state,
-            legs,
-            lv,
-            layer.pose_stage.kernel_args,
-            layer.planner.kernel_args,
-            layer.backstop.kernel_args,
-        )
-        v_pose, pose_flags, lo_b, hi_b = layer.pose_stage.velocity(*state)
-        legs_a = leg_lengths(state[0] + v_pose * dt)
-        plan = layer.planner.limit(*state[:2], legs, lv, v_pose, legs_a, lo_b, hi_b, False)
-        ref = layer.backstop.step(legs, lv, (plan.legs - legs) / dt)
-        assert np.array_equal(pose_new, state[0] + plan.pose_vel * dt)
-        assert np.array_equal(legs_new, ref[0]) and np.array_equal(v_new, ref[1])
+        pose = np.sin(2 * np.pi * 0.5 * k * DT) * np.array([1.5, 1.5, 1.0, 0.8, 0.8, 1.2])
+        out.append(PoseCommand(rng.normal(size=6) if k % 150 == 0 else pose, z, z))
+    return (
+        out
+        + [PoseCommand(np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]), z, z)] * 400
+        + ["park"]
+        + [None] * 1100
+    )
+
+
+def _same_bits(a, b) -> bool:
+    return np.asarray(a).tobytes() == np.asarray(b).tobytes()
+
+
+def test_compiled_step_equals_the_stages_one_by_one(monkeypatch) -> None:
+    """``limit_step`` (the step's one compiled call) gives the bits and flags of the pose stage,
+    the leg planner and the backstop called one after the other, on every step of a stream
+    that drives the Table 4 speed and acceleration limits and every planner limit."""
+    layer = SafetyLayer(SafetyParams(engage_ramp_s=0.0), dt_s=DT)
+    seen = np.zeros(8, dtype=bool)
+    for args, out in _limit_step_calls(monkeypatch, layer, _limiting_then_stuck_commands()):
+        x, v, target_prev, target, legs, lv = args[:6]
+        pose_new, legs_new, v_new, flags, _ = out
+        v_pose, pose_flags, lo_b, hi_b = layer.pose_stage.velocity(x, v, target_prev, target)
+        legs_a = leg_lengths(x + v_pose * DT)
+        plan = layer.planner.limit(x, v, legs, lv, v_pose, legs_a, lo_b, hi_b, False)
+        ref = layer.backstop.step(legs, lv, (plan.legs - legs) / DT)
+        assert _same_bits(pose_new, x + plan.pose_vel * DT)
+        assert _same_bits(legs_new, ref[0]) and _same_bits(v_new, ref[1])
         assert flags == (*pose_flags, *plan.flags, ref[2], ref[3])
         seen |= flags
-        layer.step(PoseCommand(pose, z, z))
-    assert seen[1:6].all()  # Table 4 speed and acceleration, and every planner limit acted
+    assert seen[1:6].all()
+
+
+def _numpy_plan(planner, x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b):
+    """The leg planner's candidate path in numpy array expressions (the reference for the
+    compiled ``plan_velocity``): pose velocity, legs, flags and whether it is stuck."""
+    from stewart_twin.platform.safety.leg_stage import _leg_conditions
+
+    s_grid, _b, _p, _h, inv_a4, a_rod, dt, inv_dt, lo, hi, vmax, dvmax = planner.kernel_args
+    cond = (inv_a4, a_rod, dt, lo, hi, vmax, dvmax)
+    lv_a = (legs_a - legs) * inv_dt
+    ok_rod, ok_vel, ok_acc = _leg_conditions(legs, lv_a[None], v_a[None], lv_prev, *cond)[:, 0]
+    flags = (not ok_rod, not ok_vel, not ok_acc)
+    if not any(flags):
+        return v_a, legs_a, flags, False
+    t4 = float((np.abs(v) * inv_a4).max())
+    t0 = max(t4, float(np.abs(lv_prev).max()) / a_rod)
+    v_b = v * max(0.0, 1.0 - dt / t0) if t0 > 0.0 else np.zeros(6)
+    v_c = v * max(0.0, 1.0 - dt / t4) if t4 > 0.0 else np.zeros(6)
+    v_b = np.minimum(np.maximum(v_b, lo_b), hi_b)
+    v_c = np.minimum(np.maximum(v_c, lo_b), hi_b)
+    lv_b = (leg_lengths(x + v_b * dt) - legs) * inv_dt
+    lv_c = (leg_lengths(x + v_c * dt) - legs) * inv_dt
+    s = s_grid[:, None]
+    vv = np.where(s >= 0.0, v_b + s * (v_a - v_b), v_b - s * (v_c - v_b))
+    lv = np.where(s >= 0.0, lv_b + s * (lv_a - lv_b), lv_b - s * (lv_c - lv_b))
+    ok_rod, ok_vel, ok_acc = _leg_conditions(legs, lv, vv, lv_prev, *cond)
+    ok = ok_rod & ok_vel & ok_acc
+    k = np.flatnonzero(ok)[-1] if ok.any() else (np.flatnonzero(ok_rod)[-1] if ok_rod.any() else 0)
+    v_new = vv[k].copy()
+    stuck = float(np.abs(v_new).max()) <= 1e-12 and float(np.abs(v_a).max()) > 1e-12
+    return v_new, leg_lengths(x + v_new * dt), flags, stuck
+
+
+def test_compiled_planner_equals_its_numpy_form(monkeypatch) -> None:
+    """``plan_velocity`` gives the bits of the planner's numpy form (pose velocity, legs,
+    flags, stuck) on every step of a stream that limits, and that sticks while parking."""
+    from stewart_twin.platform.safety.leg_stage import plan_velocity
+
+    layer = SafetyLayer(SafetyParams(engage_ramp_s=0.0), dt_s=DT)
+    n_stuck = n_planned = 0
+    for args, out in _limit_step_calls(monkeypatch, layer, _limiting_then_stuck_commands()):
+        x, v, target_prev, target, legs, lv = args[:6]
+        v_pose, _flags, lo_b, hi_b = layer.pose_stage.velocity(x, v, target_prev, target)
+        legs_a = leg_lengths(x + v_pose * DT)
+        got = plan_velocity(x, v, legs, lv, v_pose, legs_a, lo_b, hi_b, *layer.planner.kernel_args)
+        ref = _numpy_plan(layer.planner, x, v, legs, lv, v_pose, legs_a, lo_b, hi_b)
+        assert _same_bits(got[0], ref[0]) and _same_bits(got[1], ref[1])
+        assert got[2:5] == ref[2] and got[5] == ref[3] == out[4]
+        n_stuck += ref[3]
+        n_planned += any(ref[2])
+    assert n_stuck > 0 and n_planned > 100
+    assert layer.is_parked
+    # random states whose bounds cut the braked velocities (rare on a stream)
+    rng = np.random.default_rng(5)
+    scale = np.array([0.3, 0.3, 0.2, 0.3, 0.3, 0.4])
+    n_cut = 0
+    for _ in range(2000):
+        x = rng.uniform(-1, 1, 6) * scale
+        v, v_a = rng.normal(size=(2, 6)) * scale
+        lo_b, hi_b = np.sort(v + rng.normal(size=(2, 6)) * 0.3 * scale, axis=0)
+        legs = leg_lengths(x)
+        lv = rng.normal(size=6) * 0.3
+        legs_a = leg_lengths(x + v_a * DT)
+        got = plan_velocity(x, v, legs, lv, v_a, legs_a, lo_b, hi_b, *layer.planner.kernel_args)
+        ref = _numpy_plan(layer.planner, x, v, legs, lv, v_a, legs_a, lo_b, hi_b)
+        assert _same_bits(got[0], ref[0]) and _same_bits(got[1], ref[1])
+        assert got[2:5] == ref[2] and got[5] == ref[3]
+        n_cut += any(ref[2]) and bool(np.any(v < lo_b) or np.any(v > hi_b))
+    assert n_cut > 100

@@ -123,6 +123,8 @@ def limit_step(
     target: F64,
     legs: F64,
     lv_prev: F64,
+    dt: float,
+    ik_args: tuple[F64, F64, float],
     pose_args: tuple,
     plan_args: tuple,
     backstop_args: tuple,
@@ -133,12 +135,12 @@ def limit_step(
     ``target``: the pose reached (before any forward kinematics of limited legs), the leg
     lengths and velocities, the flags (pose position, velocity, acceleration; rod brake, leg
     speed, leg acceleration; backstop, rod clip), and whether the platform is stuck at rest
-    (:meth:`LegPlanner.limit` may then move it towards neutral instead). The arguments after
-    the state are the stages' ``kernel_args``.
+    (:meth:`LegPlanner.limit` may then move it towards neutral instead). After the state come
+    the step ``dt`` (s), the geometry as :func:`pose_leg_lengths` takes it and the stages'
+    ``kernel_args``.
     """
-    dt = backstop_args[-1]
     v_a, f_pos, f_vel, f_acc, lo_b, hi_b = pose_velocity(x, v, target_prev, target, *pose_args)
-    legs_a = pose_leg_lengths(x + v_a * dt, plan_args[1], plan_args[2], plan_args[3])
+    legs_a = pose_leg_lengths(x + v_a * dt, *ik_args)
     v_plan, legs_des, f_rod, f_lv, f_la, stuck = plan_velocity(
         x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b, *plan_args
     )
@@ -194,7 +196,7 @@ class SafetyLayer:
             self._neutral_legs > self.leg_max_m
         ):
             raise ValueError("SafetyLayer: the neutral pose is outside the rod stroke minus margin")
-        self._inv_dt = 1.0 / dt
+        self._ik_args = (g.base_joints_m, g.platform_joints_m, g.neutral_height_m)
         self._cue_bounds = CueBounds(p.f_bound_mps2, p.omega_bound_rad_s)
         self.pose_stage = PoseStage(limits, dt, p.approach_fraction)
         self.planner = LegPlanner(
@@ -382,12 +384,14 @@ class SafetyLayer:
                 target,
                 self._legs,
                 self._leg_vel,
+                dt,
+                self._ik_args,
                 self.pose_stage.kernel_args,
                 self.planner.kernel_args,
                 self.backstop.kernel_args,
             )
             if stuck and (self.park.park_requested or self.park.fault):
-                pose_new, legs_new, v_new, limits, unstuck = self._unstick(target)
+                pose_new, legs_new, v_new, limits, unstuck = self._step_towards_neutral(target)
         self._target_prev = target
         changed, clip = limits[6], limits[7]
 
@@ -420,7 +424,7 @@ class SafetyLayer:
         self._legs = legs_new
         return LegCommand(legs_new.copy(), v_new.copy(), pose_out.copy(), leg_acc)
 
-    def _unstick(self, target: F64) -> tuple[F64, F64, F64, tuple[bool, ...], bool]:
+    def _step_towards_neutral(self, target: F64) -> tuple[F64, F64, F64, tuple[bool, ...], bool]:
         """:func:`limit_step` stage by stage for a platform stuck at rest while parking or
         washing back after a fault, with :meth:`LegPlanner.limit`'s move towards neutral."""
         dt = self.dt_s
@@ -466,7 +470,8 @@ class SafetyLayer:
         self._estopped = True
         try:
             stop_vel = self.backstop.estop_velocity(self._leg_vel)
-            legs_new, v_new, _, _ = self.backstop.step(self._legs, self._leg_vel, stop_vel)
+            legs_new, _, _, _ = self.backstop.step(self._legs, self._leg_vel, stop_vel)
+            v_new = (legs_new - self._legs) / self.dt_s
             self._legs, self._leg_vel = legs_new, v_new
         except Exception:
             v_new = np.zeros(6)

@@ -218,7 +218,6 @@ class LegBackstop:
             params.leg_acc_max_mps2,
             dt_s,
         )
-        self.leg_min_m, self.leg_max_m = leg_min_m, leg_max_m
         self._estop_dv = params.estop_acc_mps2 * dt_s
         self._tol = TOL * params.leg_vel_max_mps
         self.kernel_args = (*self.box.kernel_args, self._tol, dt_s)
@@ -251,11 +250,10 @@ def _blend(a: F64, b: F64, s: float) -> F64:
 def _braked(v: F64, t: float, dt: float, lo_b: F64, hi_b: F64) -> F64:
     """Proportional braking of ``v`` over ``t`` for one step (none left if ``t <= 0``),
     within this step's Table 4 bounds."""
-    out = np.zeros(v.shape[0])
-    if t > 0.0:
-        out = v * max(0.0, 1.0 - dt / t)
+    out = v * max(0.0, 1.0 - dt / t) if t > 0.0 else np.zeros(v.shape[0])
     for i in range(v.shape[0]):
-        out[i] = min(max(out[i], lo_b[i]), hi_b[i])
+        # numpy's maximum / minimum order: a tie (+0 against -0) returns the bound
+        out[i] = min(hi_b[i], max(lo_b[i], out[i]))
     return out
 
 
@@ -293,7 +291,7 @@ def plan_velocity(
     f_rod, f_vel, f_acc = not ok[0, 0], not ok[1, 0], not ok[2, 0]
     if not (f_rod or f_vel or f_acc):
         return v_a.copy(), legs_a.copy(), False, False, False, False
-    t4 = 0.0
+    t4 = 0.0  # the state is finite (the layer keeps it so): no NaN to propagate here
     lv_max = 0.0
     for i in range(n):
         t4 = max(t4, abs(v[i]) * inv_a4[i])
