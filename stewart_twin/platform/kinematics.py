@@ -288,9 +288,14 @@ def leg_lengths(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
     """Inverse kinematics: leg lengths (m) for pose(s) of shape (..., 6) -> (..., 6).
 
     One compiled kernel serves one pose and batches, so a pose gives the same bits alone and
-    inside a batch.
+    inside a batch; one pose takes :func:`pose_leg_lengths` (without the batch reshapes).
     """
-    return _ik_of(pose, geom, False)[2]
+    p = np.asarray(pose, dtype=float)
+    if p.shape == (6,):
+        return pose_leg_lengths(
+            p, geom.base_joints_m, geom.platform_joints_m, geom.neutral_height_m
+        )
+    return _ik_of(p, geom, False)[2]
 
 
 def inverse_jacobian(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
