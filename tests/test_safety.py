@@ -141,10 +141,11 @@ def test_single_pose_ik_equals_batch_ik_bit_for_bit():
     rng = np.random.default_rng(0)
     poses = rng.normal(size=(50, 6)) * np.array([0.3, 0.3, 0.2, 0.3, 0.3, 0.4])
     batch = leg_lengths(poses)
-    geo = (GEOMETRY.base_joints_m, GEOMETRY.platform_joints_m, GEOMETRY.neutral_height_m)
     for p, ref in zip(poses, batch, strict=True):
         np.testing.assert_array_equal(leg_lengths(p), ref)
-        np.testing.assert_array_equal(pose_leg_lengths(p, *geo), ref)  # the compiled steps' IK
+        np.testing.assert_array_equal(
+            pose_leg_lengths(p, *GEOMETRY.ik_args), ref
+        )  # the compiled steps' IK
 
 
 # ------------------------------------------------------------------------------ pass-through
@@ -625,7 +626,7 @@ def _numpy_plan(planner, x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b):
     compiled ``plan_velocity``): pose velocity, legs, flags and whether it is stuck."""
     from stewart_twin.platform.safety.leg_stage import _leg_conditions
 
-    s_grid, _b, _p, _h, inv_a4, a_rod, dt, inv_dt, lo, hi, vmax, dvmax = planner.kernel_args
+    s_grid, inv_a4, a_rod, dt, inv_dt, lo, hi, vmax, dvmax = planner.kernel_args
     cond = (inv_a4, a_rod, dt, lo, hi, vmax, dvmax)
     lv_a = (legs_a - legs) * inv_dt
     ok_rod, ok_vel, ok_acc = _leg_conditions(legs, lv_a[None], v_a[None], lv_prev, *cond)[:, 0]
@@ -657,12 +658,13 @@ def test_compiled_planner_equals_its_numpy_form(monkeypatch) -> None:
     from stewart_twin.platform.safety.leg_stage import plan_velocity
 
     layer = SafetyLayer(SafetyParams(engage_ramp_s=0.0), dt_s=DT)
+    plan_args = (GEOMETRY.ik_args, *layer.planner.kernel_args)
     n_stuck = n_planned = 0
     for args, out in _limit_step_calls(monkeypatch, layer, _limiting_then_stuck_commands()):
         x, v, target_prev, target, legs, lv = args[:6]
         v_pose, _flags, lo_b, hi_b = layer.pose_stage.velocity(x, v, target_prev, target)
         legs_a = leg_lengths(x + v_pose * DT)
-        got = plan_velocity(x, v, legs, lv, v_pose, legs_a, lo_b, hi_b, *layer.planner.kernel_args)
+        got = plan_velocity(x, v, legs, lv, v_pose, legs_a, lo_b, hi_b, *plan_args)
         ref = _numpy_plan(layer.planner, x, v, legs, lv, v_pose, legs_a, lo_b, hi_b)
         assert _same_bits(got[0], ref[0]) and _same_bits(got[1], ref[1])
         assert got[2:5] == ref[2] and got[5] == ref[3] == out[4]
@@ -681,7 +683,7 @@ def test_compiled_planner_equals_its_numpy_form(monkeypatch) -> None:
         legs = leg_lengths(x)
         lv = rng.normal(size=6) * 0.3
         legs_a = leg_lengths(x + v_a * DT)
-        got = plan_velocity(x, v, legs, lv, v_a, legs_a, lo_b, hi_b, *layer.planner.kernel_args)
+        got = plan_velocity(x, v, legs, lv, v_a, legs_a, lo_b, hi_b, *plan_args)
         ref = _numpy_plan(layer.planner, x, v, legs, lv, v_a, legs_a, lo_b, hi_b)
         assert _same_bits(got[0], ref[0]) and _same_bits(got[1], ref[1])
         assert got[2:5] == ref[2] and got[5] == ref[3]

@@ -145,6 +145,12 @@ class StewartGeometry:
         return float(brentq(f, 0.0, self.rod_mid_m, xtol=1e-15, rtol=1e-15, maxiter=200))
 
     @cached_property
+    def ik_args(self) -> tuple[F64, F64, float]:
+        """The geometry as the compiled IK takes it (:func:`pose_leg_lengths`):
+        ``base_joints_m``, ``platform_joints_m``, ``neutral_height_m``."""
+        return (self.base_joints_m, self.platform_joints_m, self.neutral_height_m)
+
+    @cached_property
     def neutral_leg_lengths_m(self) -> F64:
         """Leg lengths (6,) at the neutral pose (m)."""
         out = leg_lengths(np.zeros(6), self)
@@ -247,7 +253,7 @@ def _ik(poses: F64, base: F64, plat: F64, h0: float, with_jac: bool) -> tuple[F6
 @njit(cache=True)
 def pose_leg_lengths(pose: F64, base: F64, plat: F64, h0: float) -> F64:
     """Leg lengths (6,) (m) of one pose (6,) inside compiled code: :func:`_ik`'s bits, given the
-    geometry's ``base_joints_m``, ``platform_joints_m`` and ``neutral_height_m``."""
+    geometry's :attr:`StewartGeometry.ik_args`."""
     return _ik(np.ascontiguousarray(pose).reshape(1, 6), base, plat, h0, False)[2][0]
 
 
@@ -257,13 +263,7 @@ def _ik_of(pose: ArrayLike, geom: StewartGeometry, with_jac: bool) -> tuple[F64,
     if p.shape[-1:] != (6,):
         raise ValueError(f"kinematics: poses must have shape (..., 6), got {p.shape}")
     batch = p.shape[:-1]
-    out = _ik(
-        np.ascontiguousarray(p.reshape(-1, 6)),
-        geom.base_joints_m,
-        geom.platform_joints_m,
-        geom.neutral_height_m,
-        with_jac,
-    )
+    out = _ik(np.ascontiguousarray(p.reshape(-1, 6)), *geom.ik_args, with_jac)
     legs, rq, lengths, jac = out
     return (
         legs.reshape(batch + (6, 3)),
@@ -292,9 +292,7 @@ def leg_lengths(pose: ArrayLike, geom: StewartGeometry = GEOMETRY) -> F64:
     """
     p = np.asarray(pose, dtype=float)
     if p.shape == (6,):
-        return pose_leg_lengths(
-            p, geom.base_joints_m, geom.platform_joints_m, geom.neutral_height_m
-        )
+        return pose_leg_lengths(p, *geom.ik_args)
     return _ik_of(p, geom, False)[2]
 
 

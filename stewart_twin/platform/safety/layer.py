@@ -136,13 +136,13 @@ def limit_step(
     lengths and velocities, the flags (pose position, velocity, acceleration; rod brake, leg
     speed, leg acceleration; backstop, rod clip), and whether the platform is stuck at rest
     (:meth:`LegPlanner.limit` may then move it towards neutral instead). After the state come
-    the step ``dt`` (s), the geometry as :func:`pose_leg_lengths` takes it and the stages'
+    the step ``dt`` (s), the geometry's ``ik_args`` and the stages'
     ``kernel_args``.
     """
     v_a, f_pos, f_vel, f_acc, lo_b, hi_b = pose_velocity(x, v, target_prev, target, *pose_args)
     legs_a = pose_leg_lengths(x + v_a * dt, *ik_args)
     v_plan, legs_des, f_rod, f_lv, f_la, stuck = plan_velocity(
-        x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b, *plan_args
+        x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b, ik_args, *plan_args
     )
     pose_new = x + v_plan * dt
     legs_new, v_new, changed, clip = backstop_step(
@@ -196,7 +196,6 @@ class SafetyLayer:
             self._neutral_legs > self.leg_max_m
         ):
             raise ValueError("SafetyLayer: the neutral pose is outside the rod stroke minus margin")
-        self._ik_args = (g.base_joints_m, g.platform_joints_m, g.neutral_height_m)
         self._cue_bounds = CueBounds(p.f_bound_mps2, p.omega_bound_rad_s)
         self.pose_stage = PoseStage(limits, dt, p.approach_fraction)
         self.planner = LegPlanner(
@@ -385,7 +384,7 @@ class SafetyLayer:
                 self._legs,
                 self._leg_vel,
                 dt,
-                self._ik_args,
+                self.geometry.ik_args,
                 self.pose_stage.kernel_args,
                 self.planner.kernel_args,
                 self.backstop.kernel_args,

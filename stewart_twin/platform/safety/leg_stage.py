@@ -107,11 +107,9 @@ class LegPlanner:
         self._vmax = _PLAN_HEADROOM * params.leg_vel_max_mps
         self._dvmax = _PLAN_HEADROOM * (params.leg_acc_max_mps2 * dt_s)
         # candidate grid of 1/24 steps; the arguments of plan_velocity after the step's state
+        # and the geometry
         self.kernel_args = (
             np.linspace(-1.0, 1.0, 49),
-            geometry.base_joints_m,
-            geometry.platform_joints_m,
-            geometry.neutral_height_m,
             inv_acc,
             self._a_rod,
             dt_s,
@@ -168,7 +166,7 @@ class LegPlanner:
             Current leg lengths (m) and leg velocities (m/s).
         """
         v_new, legs_new, f_rod, f_vel, f_acc, stuck = plan_velocity(
-            x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b, *self.kernel_args
+            x, v, legs, lv_prev, v_a, legs_a, lo_b, hi_b, self.geometry.ik_args, *self.kernel_args
         )
         flags = (f_rod, f_vel, f_acc)
         if may_unstick and stuck:
@@ -267,10 +265,8 @@ def plan_velocity(
     legs_a: F64,
     lo_b: F64,
     hi_b: F64,
+    ik_args: tuple[F64, F64, float],
     s_grid: F64,
-    base: F64,
-    plat: F64,
-    h0: float,
     inv_a4: F64,
     a_rod: float,
     dt: float,
@@ -298,8 +294,8 @@ def plan_velocity(
         lv_max = max(lv_max, abs(lv_prev[i]))
     v_b = _braked(v, max(t4, lv_max / a_rod), dt, lo_b, hi_b)
     v_c = _braked(v, t4, dt, lo_b, hi_b)
-    lv_b = (pose_leg_lengths(x + v_b * dt, base, plat, h0) - legs) * inv_dt
-    lv_c = (pose_leg_lengths(x + v_c * dt, base, plat, h0) - legs) * inv_dt
+    lv_b = (pose_leg_lengths(x + v_b * dt, *ik_args) - legs) * inv_dt
+    lv_c = (pose_leg_lengths(x + v_c * dt, *ik_args) - legs) * inv_dt
     # candidates: s in [-1, 0] from v_c to v_b, s in [0, 1] from v_b to v_a
     k_n = s_grid.shape[0]
     vv = np.empty((k_n, n))
@@ -328,7 +324,7 @@ def plan_velocity(
         v_new_max = max(v_new_max, abs(v_new[i]))
         v_a_max = max(v_a_max, abs(v_a[i]))
     stuck = v_new_max <= 1e-12 and v_a_max > 1e-12
-    return v_new, pose_leg_lengths(x + v_new * dt, base, plat, h0), f_rod, f_vel, f_acc, stuck
+    return v_new, pose_leg_lengths(x + v_new * dt, *ik_args), f_rod, f_vel, f_acc, stuck
 
 
 @njit(cache=True)
