@@ -176,20 +176,17 @@ def make_live_washout(name: str, dt_s: float, mpc_budget_s: float) -> Washout:
     return make_washout(name, rest, dt_s, **params)
 
 
-def _warm_up(config: LiveConfig, loop_cfg: LoopConfig) -> None:
-    """Two throwaway periods of the closed loop at rest before real time starts.
+def _warm_up(loop: ClosedLoop) -> None:
+    """Two periods of ``loop`` at rest before real time starts (the first packet's reset then
+    starts the run afresh: twin, safety layer, washout and their counters).
 
     The first call of each compiled per-tick kernel in a process loads it from numba's cache,
     or compiles it on a fresh install (seconds); done here, that happens before the first
     packet is waited for, not inside the first live ticks.
     """
-    dt = config.dt_s
-    stage = LegStage(dt, safety=SafetyLayer(config.safety, dt_s=dt))
-    washout = make_live_washout(config.washout, dt, config.mpc_budget_s)
-    loop = ClosedLoop(washout, dataclasses.replace(loop_cfg, settle_s=0.0), leg_stage=stage)
     f_rest, w_rest = np.array([0.0, 0.0, -GRAVITY_MPS2]), np.zeros(3)
     loop.reset(CueSample(0.0, f_rest, w_rest))
-    loop.step(CueSample(dt, f_rest, w_rest))
+    loop.step(CueSample(loop.dt_s, f_rest, w_rest))
     loop.step(None)
 
 
@@ -318,7 +315,7 @@ def run_live(
     stage = LegStage(dt, safety=SafetyLayer(config.safety, dt_s=dt))
     loop = ClosedLoop(washout, loop_cfg, twin=twin, leg_stage=stage)
     safety: SafetyLayer = stage.safety  # type: ignore[assignment]
-    _warm_up(config, loop_cfg)
+    _warm_up(loop)
 
     first = _wait_first(receiver, config.wait_s, stop)
     loop.reset(CueSample(0.0, first.packet.f_mps2, first.packet.omega_rad_s))
