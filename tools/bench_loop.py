@@ -63,15 +63,23 @@ def _pct(x, qs=(50, 99)) -> list[float]:
     return [float(v) for v in np.percentile(a, qs)] if a.size else [float("nan")] * len(qs)
 
 
-def sec_mujoco(seconds: float) -> dict:
+def _scene():  # noqa: ANN202
+    """``models/scene.xml`` as bare MuJoCo model and data, at the ``home`` keyframe."""
     import mujoco
-    import numpy as np
 
     from stewart_twin.core.resources import MODELS_DIR
 
     m = mujoco.MjModel.from_xml_path(str(MODELS_DIR / "scene.xml"))
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
+    return m, d
+
+
+def sec_mujoco(seconds: float) -> dict:
+    import mujoco
+    import numpy as np
+
+    m, d = _scene()
     n = int(round(seconds / m.opt.timestep))
     step = mujoco.mj_step
     t0, c0 = time.perf_counter(), time.thread_time()
@@ -181,11 +189,7 @@ def _bare_tick_rtf(seconds: float) -> float:
     """x real time of bare ``mj_step(nstep=10)`` ticks on ``models/scene.xml``."""
     import mujoco
 
-    from stewart_twin.core.resources import MODELS_DIR
-
-    m = mujoco.MjModel.from_xml_path(str(MODELS_DIR / "scene.xml"))
-    d = mujoco.MjData(m)
-    mujoco.mj_resetDataKeyframe(m, d, m.keyframe("home").id)
+    m, d = _scene()
     n = int(round(seconds / DT))
     t0 = time.perf_counter()
     for _ in range(n):
