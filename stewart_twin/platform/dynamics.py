@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -61,6 +62,17 @@ class PayloadParams:
             if not ok or not np.all(np.isfinite(np.asarray(getattr(self, name), dtype=float))):
                 raise ValueError(f"PayloadParams.{name}: {getattr(self, name)!r} not {allowed}")
         object.__setattr__(self, "inertia_kgm2", inertia)
+
+    @cached_property
+    def kernel_args(self) -> tuple[float, float, NDArray[np.float64], float]:
+        """The payload as the compiled dynamics (:func:`force_map`) take it: mass (kg), centre
+        of mass height (m), principal inertia (3,) (kg m^2), gravity (m/s^2)."""
+        return (
+            float(self.mass_kg),
+            float(self.com_height_m),
+            np.asarray(self.inertia_kgm2, dtype=float),
+            GRAVITY_MPS2,
+        )
 
 
 PAYLOAD = PayloadParams()
@@ -117,7 +129,7 @@ def _mass_and_weight(poses: F64, m: float, h: float, inertia: F64, g: float) -> 
 
 
 @njit(cache=True)
-def _force_map(poses: F64, jac: F64, m: float, h: float, inertia: F64, g: float) -> tuple[F64, F64]:
+def force_map(poses: F64, jac: F64, m: float, h: float, inertia: F64, g: float) -> tuple[F64, F64]:
     """:func:`leg_force_map` of poses (K, 6) and Jacobians (K, 6, 6), compiled."""
     m_q, g_q = _mass_and_weight(poses, m, h, inertia, g)
     k_n = poses.shape[0]
@@ -192,17 +204,8 @@ def mass_matrix_and_weight(pose: ArrayLike, payload: PayloadParams = PAYLOAD) ->
         Generalised weight (N, N m): the generalised force that holds the payload still.
     """
     q, batch = _poses(pose)
-    m_q, g_q = _mass_and_weight(q, *_payload_args(payload))
+    m_q, g_q = _mass_and_weight(q, *payload.kernel_args)
     return m_q.reshape(batch + (6, 6)), g_q.reshape(batch + (6,))
-
-
-def _payload_args(payload: PayloadParams) -> tuple[float, float, F64, float]:
-    return (
-        float(payload.mass_kg),
-        float(payload.com_height_m),
-        np.asarray(payload.inertia_kgm2, dtype=float),
-        GRAVITY_MPS2,
-    )
 
 
 def leg_force_map(
@@ -234,5 +237,5 @@ def leg_force_map(
     j = np.ascontiguousarray(np.asarray(jac, dtype=float).reshape(-1, 6, 6))
     if j.shape[0] != q.shape[0]:
         raise ValueError(f"leg_force_map: {q.shape[0]} poses but {j.shape[0]} Jacobians")
-    f_map, f_static = _force_map(q, j, *_payload_args(payload))
+    f_map, f_static = force_map(q, j, *payload.kernel_args)
     return f_map.reshape(batch + (6, 6)), f_static.reshape(batch + (6,))

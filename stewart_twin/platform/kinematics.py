@@ -257,6 +257,14 @@ def pose_leg_lengths(pose: F64, base: F64, plat: F64, h0: float) -> F64:
     return _ik(np.ascontiguousarray(pose).reshape(1, 6), base, plat, h0, False)[2][0]
 
 
+@njit(cache=True)
+def poses_lengths_and_jacobian(poses: F64, base: F64, plat: F64, h0: float) -> tuple[F64, F64]:
+    """Leg lengths (K, 6) (m) and ``d l / d pose`` (K, 6, 6) of poses (K, 6) inside compiled
+    code: :func:`_ik`'s bits, given the geometry's :attr:`StewartGeometry.ik_args`."""
+    _legs_, _rq, lengths, jac = _ik(poses, base, plat, h0, True)
+    return lengths, jac
+
+
 def _ik_of(pose: ArrayLike, geom: StewartGeometry, with_jac: bool) -> tuple[F64, ...]:
     """:func:`_ik` of poses (..., 6), its outputs shaped (..., 6, ...)."""
     p = np.asarray(pose, dtype=float)

@@ -60,12 +60,13 @@ from stewart_twin.perception.vestibular import (
     PerceptionThresholds,
     VestibularModel,
 )
-from stewart_twin.platform.dynamics import PAYLOAD, PayloadParams, leg_force_map
+from stewart_twin.platform.dynamics import PAYLOAD, PayloadParams, force_map
 from stewart_twin.platform.kinematics import (
     GEOMETRY,
     StewartGeometry,
     leg_lengths,
     lengths_and_jacobian,
+    poses_lengths_and_jacobian,
 )
 from stewart_twin.washout.base import PoseCommand
 from stewart_twin.washout.cue_split import CueSplit
@@ -85,10 +86,13 @@ from stewart_twin.washout.qp import (
     CostWeights,
     QPBackend,
     RodRows,
+    affine_points,
     bound_violation,
     box_rows,
     condensed_cost,
     constraint_points,
+    envelope_fill,
+    envelope_offsets,
     input_bounds,
     jerk_cost,
     make_backend,
@@ -631,8 +635,12 @@ def _put_diag_blocks(a: F64, row0: int, blocks: F64) -> None:
 def _brake_seconds(
     jac: F64, vbar: F64, acc_max: F64, leg_vel_max: float, rod_brake_acc: float, dt_s: float
 ) -> F64:
-    """:meth:`MPCWashout._brake_seconds`: ``dt + t_stop / 2`` per rod point (0 on the first),
-    ``t_stop = max(max_j |v_j| / a_max_j, max_i min(|J v|_i, v_leg_max) / a_brake)``."""
+    """Seconds of travel (K,) a leg needs to stop at each rod point, as the safety layer plans
+    it: one period plus half the proportional-braking time of the slowest DOF / leg, ``dt +
+    t_stop / 2`` with ``t_stop = max(max_j |v_j| / a_max_j, max_i min(|J v|_i, v_leg_max) /
+    a_brake)``. Not on the first (realised) point (0 there): its state is mostly decided
+    already, and after a fallback it may sit in the envelope; there the position rows (with
+    ``rod_margin_first_m``) keep the QP feasible and the later points brake."""
     k_n = jac.shape[0]
     out = np.empty(k_n)
     for k in range(k_n):
@@ -668,6 +676,101 @@ def _leg_acc_drift(
                 s += (jac[nxt[m], i, j] - jac[prv[m], i, j]) * inv_dt[m] * vbar[pts[m], j]
             out[6 * m + i] = s
     return out
+
+
+@njit(cache=True)
+def _rod_linearisation(
+    x0: F64,
+    plan: F64,
+    held: bool,
+    maps: tuple[F64, F64, F64, F64],
+    clip: tuple[F64, F64, F64, F64],
+    ik_args: tuple[F64, F64, float],
+) -> tuple[F64, F64, F64, F64]:
+    """The linearisation of :meth:`MPCWashout._rod_rows` and the IK there: poses and rates (K, 6) at
+    the rod points (``x0``'s held, or the plan's clipped to Table 4), their leg lengths (K, 6)
+    and Jacobians (K, 6, 6). ``maps``: :attr:`RodRows.kernel_maps`; ``clip``: pose and rate
+    bounds (6,) each."""
+    p2, px2, v2, vx2 = maps
+    k_n = p2.shape[0] // 6
+    if held:
+        pbar = np.empty((k_n, 6))
+        vbar = np.empty((k_n, 6))
+        for k in range(k_n):
+            pbar[k] = x0[0:6]
+            vbar[k] = x0[6:12]
+    else:
+        pbar = affine_points(p2, plan, px2, x0, clip[0], clip[1])
+        vbar = affine_points(v2, plan, vx2, x0, clip[2], clip[3])
+    lbar, jac = poses_lengths_and_jacobian(pbar, *ik_args)
+    return pbar, vbar, lbar, jac
+
+
+@njit(cache=True)
+def _leg_rows(
+    x0: F64,
+    pbar: F64,
+    vbar: F64,
+    lbar: F64,
+    jac: F64,
+    brake_args: tuple,
+    rod_args: tuple,
+    la_args: tuple,
+    lf_args: tuple,
+    a_rows: F64,
+    bl: F64,
+    bu: F64,
+) -> tuple[F64, F64, F64]:
+    """:meth:`MPCWashout._rod_rows` after the linearisation, compiled: the rod (stopping
+    envelope), leg-speed, leg-acceleration and leg-force rows written into ``a_rows`` (those
+    rows of ``_a_full``) and their bounds into ``bl``, ``bu``.
+
+    Returns the brake seconds (K,) (zeros without the envelope), the Jacobians at the
+    leg-acceleration points (n_la, 6, 6) and the leg-force map in kN (n_la, 6, 6).
+    """
+    brake_on, acc_max, leg_vel_cap, rod_brake_acc, dt_s = brake_args
+    p, v, px, vx, rod_lo, rod_hi, lo_adj, hi_adj, m_lv, vmax = rod_args
+    la_pt, prv, nxt, inv_dt, la_row, amax = la_args
+    lf_row, fmax, mass, com_h, inertia, g = lf_args
+    k_n = jac.shape[0]
+    m_rod = 6 * k_n
+    if brake_on:
+        brake = _brake_seconds(jac, vbar, acc_max, leg_vel_cap, rod_brake_acc, dt_s)
+    else:
+        brake = np.zeros(k_n)
+    a_vel = np.empty((m_rod, p.shape[2]))
+    envelope_fill(jac, brake, p, v, a_rows[:m_rod], a_vel)
+    off, off_vel = envelope_offsets(jac, lbar, pbar, px, vx, x0, brake)
+    for r in range(m_rod):
+        bl[r] = (rod_lo - off[r]) + lo_adj[r]
+        bu[r] = (rod_hi - off[r]) + hi_adj[r]
+    for r in range(m_lv):
+        a_rows[m_rod + r] = a_vel[r]
+        bl[m_rod + r] = -vmax - off_vel[r]
+        bu[m_rod + r] = vmax - off_vel[r]
+    n_la = la_pt.size
+    jac_la = np.empty((n_la, 6, 6))
+    for j in range(n_la):
+        jac_la[j] = jac[la_pt[j]]
+    if la_row >= 0:
+        _put_diag_blocks(a_rows, la_row, jac_la)
+        drift = _leg_acc_drift(jac, vbar, la_pt, prv, nxt, inv_dt)
+        for r in range(drift.size):
+            bl[la_row + r] = -amax - drift[r]
+            bu[la_row + r] = amax - drift[r]
+    lf_map = np.empty((0, 6, 6))
+    if lf_row >= 0:
+        q = np.empty((n_la, 6))
+        for j in range(n_la):
+            q[j] = pbar[la_pt[j]]
+        f_map, f_static = force_map(q, jac_la, mass, com_h, inertia, g)
+        lf_map = f_map * 1e-3
+        _put_diag_blocks(a_rows, lf_row, lf_map)
+        f0 = f_static.ravel() * 1e-3
+        for r in range(f0.size):
+            bl[lf_row + r] = -fmax - f0[r]
+            bu[lf_row + r] = fmax - f0[r]
+    return brake, jac_la, lf_map
 
 
 def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
@@ -975,6 +1078,13 @@ class MPCWashout:
             first = min(self.params.rod_margin_first_m, p.rods.margin_m)
             self._rod_lo_adj[:6] = first - p.rods.margin_m
             self._rod_hi_adj[:6] = p.rods.margin_m - first
+            self._lin_clip = (
+                np.asarray(limits.pos_min, dtype=float),
+                np.asarray(limits.pos_max, dtype=float),
+                self._neg_vel_max,
+                np.asarray(limits.vel_max, dtype=float),
+            )
+            self._leg_row_args = {r: self._leg_row_arguments(r) for r in (False, True)}
         self._times = p.pred.grid.times_s
         # Yaw frame with DAQP's LDP form: pre-transformed rows. The box rows of U' are
         # A (E_rest + cos E_xy + sin K) R^-1: three fixed matrices (no per-step product).
@@ -1235,32 +1345,19 @@ class MPCWashout:
         bl_box, bu_box = p.box.bounds(x0)
         gp, gv, fp, fv, _kb = self._brk
         # Linearise the stopping envelope about the present rate (it changes by at most
-        # a_max * 2 dt before that point); the rods about the previous plan's trajectory if it
-        # is current, else (after fallbacks: a stale plan predicts nonsense) about the present
-        # pose held.
+        # a_max * 2 dt before that point).
         c = np.abs(x0[VEL]) / (2.0 * self.limits.acc_max)
         self._brk_c = c
         mb, m2 = self._m_box, self._m_box + self._m_brk
         self._a_full[mb:m2] = gp + c[:, None] * gv
         off = fp @ x0 + c * (fv @ x0)
-        bl_list = [bl_box, self._brk_lo - off]
-        bu_list = [bu_box, self._brk_hi - off]
+        n_rows = self._a_full.shape[0]
+        bl, bu = np.empty(n_rows), np.empty(n_rows)
+        bl[:mb], bu[:mb] = bl_box, bu_box
+        bl[mb:m2], bu[mb:m2] = self._brk_lo - off, self._brk_hi - off
         if p.rods is not None:
-            self._rod_rows(x0, m2, bl_list, bu_list)
-        return np.concatenate(bl_list), np.concatenate(bu_list)
-
-    def _linearisation(self, x0: F64) -> tuple[F64, F64]:
-        """Poses and rates (K, 6) at the rod points that the rod rows are linearised about."""
-        rods = self.problem.rods
-        if self._plan_age > 0 or not self._have_plan:
-            k_pts = rods.points.size
-            return np.tile(x0[POS], (k_pts, 1)), np.tile(x0[VEL], (k_pts, 1))
-        # clipped to Table 4: an absurd accepted plan (a solver returning garbage) must not
-        # linearise the rows about an impossible pose or rate
-        lim = self.limits
-        pbar = rods.linearisation_poses(x0, self._plan, lim.pos_min, lim.pos_max)
-        vbar = rods.linearisation_rates(x0, self._plan, self._neg_vel_max, lim.vel_max)
-        return pbar, vbar
+            self._rod_rows(x0, m2, bl[m2:], bu[m2:])
+        return bl, bu
 
     def _recovering(self, x0: F64, jac0: F64) -> bool:
         """Whether the present state breaks the leg-speed bound or the rod stopping envelope.
@@ -1285,59 +1382,54 @@ class MPCWashout:
         geo = self.geometry
         return bool(np.any(g0 < geo.rod_min_m + m1) or np.any(g0 > geo.rod_max_m - m1))
 
-    def _brake_seconds(self, jac: F64, vbar: F64) -> F64:
-        """Seconds of travel (K,) a leg needs to stop at each rod point, as the safety layer
-        plans it: one period plus half the proportional-braking time of the slowest DOF / leg.
-        Not on the first (realised) point: its state is mostly decided already, and after a
-        fallback it may sit in the envelope; there the position rows (with
-        ``rod_margin_first_m``) keep the QP feasible and the later points brake.
-        """
-        prm = self.params
-        vmax = math.inf if prm.leg_vel_max_mps is None else prm.leg_vel_max_mps
-        return _brake_seconds(
-            jac, vbar, self.limits.acc_max, vmax, prm.rod_brake_acc_mps2, self.dt_s
-        )
-
-    def _rod_rows(self, x0: F64, m2: int, bl_list: list[F64], bu_list: list[F64]) -> None:
-        """Rod, leg-speed, leg-acceleration and leg-force rows of ``_a_full`` from row ``m2`` on;
-        their bounds appended to ``bl_list`` / ``bu_list``."""
-        p, prm = self.problem, self.params
-        pbar, vbar = self._linearisation(x0)
-        m3 = m2 + self._m_rod
-        lbar, jac = lengths_and_jacobian(pbar, self.geometry)
-        recover = prm.soft_price is None and self._recovering(x0, jac[0])
+    def _rod_rows(self, x0: F64, m2: int, bl: F64, bu: F64) -> None:
+        """Rod, leg-speed, leg-acceleration and leg-force rows of ``_a_full`` from row ``m2`` on,
+        their bounds into ``bl`` / ``bu`` (those rows' slices). The rods are linearised about
+        the previous plan's trajectory, clipped to Table 4 (an absurd accepted plan, a solver
+        returning garbage, must not linearise them about an impossible pose or rate), if it is
+        current; else (after fallbacks: a stale plan predicts nonsense) about the present pose
+        held."""
+        held = self._plan_age > 0 or not self._have_plan
+        pbar, vbar, lbar, jac = _rod_linearisation(
+            x0, self._plan, held, self.problem.rods.kernel_maps, self._lin_clip,
+            self.geometry.ik_args,
+        )  # fmt: skip
+        recover = self.params.soft_price is None and self._recovering(x0, jac[0])
         self.stats.recoveries += int(recover)
-        brake = None
-        if prm.rod_brake_acc_mps2 is not None and not recover:
-            brake = self._brake_seconds(jac, vbar)
-        # the leg-acceleration / leg-force points' Jacobians, gathered once for both row groups
-        jac_la = jac[self._la_pt] if (self._m_la or self._m_lf) else None
-        self._rod_lin = (jac, brake, jac_la)
-        a_rod, lo_rod, hi_rod, a_vel, off_vel = p.rods.envelope_rows(
-            x0, pbar, brake, out=self._a_full[m2:m3], jac=jac, lbar=lbar
+        brake, jac_la, lf_map = _leg_rows(
+            x0, pbar, vbar, lbar, jac, *self._leg_row_args[recover], self._a_full[m2:], bl, bu
         )
-        bl_list.append(lo_rod + self._rod_lo_adj)
-        bu_list.append(hi_rod + self._rod_hi_adj)
-        if self._m_lv:
-            vmax = prm.leg_vel_max_mps if not recover else 1e9
-            self._a_full[m3 : m3 + self._m_lv] = a_vel[: self._m_lv]
-            bl_list.append(-vmax - off_vel[: self._m_lv])
-            bu_list.append(vmax - off_vel[: self._m_lv])
-        if self._m_la:
-            _put_diag_blocks(self._a_full, self._la_row0, jac_la)
-            amax = prm.leg_acc_max_mps2 if not recover else 1e9
-            drift = self._leg_acc_drift(jac, vbar)
-            bl_list.append(-amax - drift)
-            bu_list.append(amax - drift)
-        if self._m_lf:
-            # in kN: entries of the order of the other rows' (solver tolerances, slack price)
-            f_map, f_static = leg_force_map(pbar[self._la_pt], jac_la, self.payload)
-            self._lf_map = f_map * 1e-3
-            _put_diag_blocks(self._a_full, self._lf_row0, self._lf_map)
-            fmax = prm.leg_force_max_n * 1e-3 if not recover else 1e9
-            f0 = f_static.ravel() * 1e-3
-            bl_list.append(-fmax - f0)
-            bu_list.append(fmax - f0)
+        self._rod_lin = (jac, brake, jac_la)
+        self._lf_map = lf_map
+
+    def _leg_row_arguments(self, recover: bool) -> tuple[tuple, ...]:
+        """:func:`_leg_rows`' constant arguments; ``recover`` drops the stopping envelope and
+        lifts the leg-speed, acceleration and force bounds (see :meth:`_recovering`)."""
+        prm, rods = self.params, self.problem.rods
+        m2 = self._m_box + self._m_brk
+        brake_acc = prm.rod_brake_acc_mps2
+        leg_vel = math.inf if prm.leg_vel_max_mps is None else prm.leg_vel_max_mps
+        brake_args = (
+            brake_acc is not None and not recover,
+            np.asarray(self.limits.acc_max, dtype=float),
+            float(leg_vel),
+            float(brake_acc or 1.0),
+            float(self.dt_s),
+        )
+        vmax = 1e9 if recover else float(prm.leg_vel_max_mps or 0.0)
+        rod_args = (rods.p, rods.v, rods.px, rods.vx, float(rods.lo), float(rods.hi),
+                    self._rod_lo_adj, self._rod_hi_adj, self._m_lv, vmax)  # fmt: skip
+        if self._m_la or self._m_lf:
+            prv, nxt, inv_dt = self._la_fd
+            pts = (self._la_pt.astype(np.int64), prv.astype(np.int64), nxt.astype(np.int64),
+                   np.asarray(inv_dt, dtype=float))  # fmt: skip
+        else:
+            pts = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+        amax = 1e9 if recover else float(prm.leg_acc_max_mps2 or 0.0)
+        la_args = (*pts, self._la_row0 - m2 if self._m_la else -1, amax)
+        fmax = 1e9 if recover else float(prm.leg_force_max_n or 0.0) * 1e-3
+        lf_args = (self._lf_row0 - m2 if self._m_lf else -1, fmax, *self.payload.kernel_args)
+        return brake_args, rod_args, la_args, lf_args
 
     def _leg_acc_drift(self, jac: F64, vbar: F64) -> F64:
         """``J_dot v`` (m/s^2) at the leg-acceleration rows' points, ``(6 n_la,)``: the leg

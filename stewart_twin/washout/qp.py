@@ -227,6 +227,12 @@ class RodRows:
             m.reshape(self.n_rows, -1) for m in (self.p, self.px, self.v, self.vx)
         )
 
+    @property
+    def kernel_maps(self) -> tuple[F64, F64, F64, F64]:
+        """The rod points' poses and rates as (6K, n_u) / (6K, n_x) maps of the moves and the
+        state, for :func:`affine_points`: ``P``, ``Px``, ``V``, ``Vx``."""
+        return self._p2, self._px2, self._v2, self._vx2
+
     def linearisation_poses(
         self, x0: F64, moves: F64, lo: F64 | None = None, hi: F64 | None = None
     ) -> F64:
@@ -274,7 +280,7 @@ class RodRows:
         self.last_jac = jac
         a, a_vel = self.envelope_matrix(jac, brake_s, self.p, self.v, out)
         c = np.zeros(len(pbar)) if brake_s is None else np.asarray(brake_s, dtype=float)
-        off, off_vel = _envelope_offsets(jac, lbar, pbar, self.px, self.vx, x0, c)
+        off, off_vel = envelope_offsets(jac, lbar, pbar, self.px, self.vx, x0, c)
         return a, self.lo - off, self.hi - off, a_vel, off_vel
 
     @staticmethod
@@ -305,12 +311,12 @@ class RodRows:
             raise ValueError("envelope_matrix: out must be C-contiguous")
         a_vel = np.empty((6 * k, n))
         c = np.zeros(k) if brake_s is None else np.asarray(brake_s, dtype=float)
-        _envelope(jac, c, p_cols, v_cols, a, a_vel)
+        envelope_fill(jac, c, p_cols, v_cols, a, a_vel)
         return a, a_vel
 
 
 @njit(cache=True)
-def _envelope_offsets(
+def envelope_offsets(
     jac: F64, lbar: F64, pbar: F64, px: F64, vx: F64, x0: F64, c: F64
 ) -> tuple[F64, F64]:
     """The envelope rows' constant parts (6K,): ``off_vel = J_k (Vx_k x0)`` (the leg rates of
@@ -341,7 +347,7 @@ def _envelope_offsets(
 
 
 @njit(cache=True)
-def _envelope(jac: F64, c: F64, p_cols: F64, v_cols: F64, a: F64, a_vel: F64) -> None:
+def envelope_fill(jac: F64, c: F64, p_cols: F64, v_cols: F64, a: F64, a_vel: F64) -> None:
     """``a_vel = J_k V_k`` and ``a = J_k P_k + c_k a_vel``, row ``6 k + i`` per leg i."""
     n = p_cols.shape[2]
     for k in range(p_cols.shape[0]):
@@ -359,14 +365,30 @@ def _envelope(jac: F64, c: F64, p_cols: F64, v_cols: F64, a: F64, a_vel: F64) ->
 
 def _affine_points(g2: F64, gx2: F64, moves: F64, x0: F64, lo: F64 | None, hi: F64 | None) -> F64:
     """``G moves + Gx x0`` (K, 6) for (6K, n) / (6K, n_x) maps, clipped to ``[lo, hi]``."""
-    out = g2 @ moves
-    out += gx2 @ x0
-    out = out.reshape(-1, 6)
-    if lo is not None:
-        np.maximum(out, lo, out=out)
-    if hi is not None:
-        np.minimum(out, hi, out=out)
-    return out
+    no_limit = np.full(6, np.inf)
+    lo = -no_limit if lo is None else np.asarray(lo, dtype=float)
+    hi = no_limit if hi is None else np.asarray(hi, dtype=float)
+    moves, x0 = np.asarray(moves, dtype=float), np.asarray(x0, dtype=float)
+    return affine_points(g2, moves, gx2, x0, lo, hi)
+
+
+@njit(cache=True)
+def affine_points(g2: F64, moves: F64, gx2: F64, x0: F64, lo: F64, hi: F64) -> F64:
+    """``G moves + Gx x0`` (K, 6) for (6K, n) / (6K, n_x) maps, clipped to ``[lo, hi]`` (6,):
+    the predicted poses or rates at the rod points, compiled (BLAS products, as numpy's)."""
+    out = np.dot(g2, moves)
+    out += np.dot(gx2, x0)
+    pts = out.reshape(-1, 6)
+    for k in range(pts.shape[0]):
+        for j in range(6):
+            # np.maximum's then np.minimum's choice: NaN kept, a tie gives the bound (its zero)
+            v = pts[k, j]
+            if not v > lo[j] and v == v:
+                v = lo[j]
+            if not v < hi[j] and v == v:
+                v = hi[j]
+            pts[k, j] = v
+    return pts
 
 
 def constraint_points(n_points: int, stride: int, n_first: int = 1) -> NDArray[np.int64]:
