@@ -600,15 +600,24 @@ class _YawMix:
         if not np.shares_memory(self._out2, out):
             raise ValueError("_YawMix: out must be contiguous")
         self._rows = np.flatnonzero(np.any(p1 != 0.0, axis=1) | np.any(p2 != 0.0, axis=1))
-        self._parts = tuple(np.ascontiguousarray(m[self._rows]) for m in (p0, p1, p2))
+        r0, r1, r2 = (np.ascontiguousarray(m[self._rows]) for m in (p0, p1, p2))
         np.copyto(self._out2, p0)
         self.out = out
+        self.kernel_args = (r0, r1, r2, self._rows, self._out2)
+        """What :func:`_yaw_mix` takes: the reached rows of the parts, their indices, ``out``."""
 
     def __call__(self, cy: float, sy: float) -> F64:
         """``out`` at the yaw angle of cosine ``cy`` and sine ``sy``."""
-        r0, r1, r2 = self._parts
-        _yaw_mix_rows(r0, r1, r2, cy, sy, self._rows, self._out2)
+        _yaw_mix(self.kernel_args, cy, sy)
         return self.out
+
+
+@njit(cache=True)
+def _yaw_mix(mix: tuple[F64, F64, F64, NDArray[np.int64], F64], cy: float, sy: float) -> F64:
+    """:class:`_YawMix` at cosine ``cy`` and sine ``sy``: its ``out`` as (rows, n)."""
+    r0, r1, r2, rows, out = mix
+    _yaw_mix_rows(r0, r1, r2, cy, sy, rows, out)
+    return out
 
 
 @njit(cache=True)
@@ -771,6 +780,51 @@ def _leg_rows(
             bl[lf_row + r] = -fmax - f0[r]
             bu[lf_row + r] = fmax - f0[r]
     return brake, jac_la, lf_map
+
+
+@njit(cache=True)
+def _yawed_brake_rows(mix_p: tuple, mix_v: tuple, c: F64, cy: float, sy: float, out: F64) -> None:
+    """The stopping-envelope rows on DAQP's variables, ``G_p' + c G_v'`` (``G'``: the
+    :class:`_YawMix` of the pose and rate maps at yaw ``(cy, sy)``), into ``out`` (6, n)."""
+    gp = _yaw_mix(mix_p, cy, sy)
+    gv = _yaw_mix(mix_v, cy, sy)
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] = c[i] * gv[i, j] + gp[i, j]
+
+
+@njit(cache=True)
+def _yawed_leg_rows(
+    mix_p: tuple,
+    mix_v: tuple,
+    cy: float,
+    sy: float,
+    leg_lin: tuple[F64, F64, F64, F64],
+    tr: F64,
+    layout: tuple[int, int, int],
+    out: F64,
+) -> None:
+    """:func:`_leg_rows`' matrix on DAQP's variables, into ``out`` (those rows of the
+    transformed matrix): the rod points' maps at yaw ``(cy, sy)`` (:class:`_YawMix`), the
+    moves' ``T R^-1`` as ``tr`` (n_u, n_u). ``leg_lin``: Jacobians, brake seconds, the
+    leg-acceleration points' Jacobians and the leg-force map, as :func:`_leg_rows` made them;
+    ``layout``: leg-speed rows, first leg-acceleration and leg-force rows (-1: none)."""
+    jac, brake, jac_la, lf_map = leg_lin
+    m_lv, la_row, lf_row = layout
+    k_n = jac.shape[0]
+    m_rod = 6 * k_n
+    n = out.shape[1]
+    p_t = _yaw_mix(mix_p, cy, sy).reshape(k_n, 6, n)
+    v_t = _yaw_mix(mix_v, cy, sy).reshape(k_n, 6, n)
+    a_vel = np.empty((m_rod, n))
+    envelope_fill(jac, brake, p_t, v_t, out[:m_rod], a_vel)
+    for r in range(m_lv):
+        out[m_rod + r] = a_vel[r]
+    for j in range(jac_la.shape[0]):  # move j's legs: its 6 x 6 block times its rows of tr
+        if la_row >= 0:
+            out[la_row + 6 * j : la_row + 6 * j + 6] = np.dot(jac_la[j], tr[6 * j : 6 * j + 6])
+        if lf_row >= 0:
+            out[lf_row + 6 * j : lf_row + 6 * j + 6] = np.dot(lf_map[j], tr[6 * j : 6 * j + 6])
 
 
 def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
@@ -1053,9 +1107,14 @@ class MPCWashout:
             nxt = np.minimum(self._la_pt + 1, pts.size - 1)
             prv = np.maximum(self._la_pt - 1, 0)
             self._la_fd = (prv, nxt, 1.0 / (t_rod[nxt] - t_rod[prv]))
-            # first rows of the two groups: move j's 6 x 6 block sits at rows 6 j, columns 6 j
-            m4 = m_box + m_brk + m_rod + m_lv
-            self._la_row0, self._lf_row0 = m4, m4 + m_la
+        # The leg rows after the rods, counted from the first rod row: leg-speed rows, and the
+        # first leg-acceleration and leg-force rows (-1: none; move j's 6 x 6 block sits at
+        # rows 6 j, columns 6 j of its group).
+        self._leg_layout = (
+            m_lv,
+            m_rod + m_lv if m_la else -1,
+            m_rod + m_lv + m_la if m_lf else -1,
+        )
         self._a_full[:m_box] = p.box.a
         self._m_brk = m_brk
         self._m_box = m_box
@@ -1406,7 +1465,6 @@ class MPCWashout:
         """:func:`_leg_rows`' constant arguments; ``recover`` drops the stopping envelope and
         lifts the leg-speed, acceleration and force bounds (see :meth:`_recovering`)."""
         prm, rods = self.params, self.problem.rods
-        m2 = self._m_box + self._m_brk
         brake_acc = prm.rod_brake_acc_mps2
         leg_vel = math.inf if prm.leg_vel_max_mps is None else prm.leg_vel_max_mps
         brake_args = (
@@ -1418,7 +1476,7 @@ class MPCWashout:
         )
         vmax = 1e9 if recover else float(prm.leg_vel_max_mps or 0.0)
         rod_args = (rods.p, rods.v, rods.px, rods.vx, float(rods.lo), float(rods.hi),
-                    self._rod_lo_adj, self._rod_hi_adj, self._m_lv, vmax)  # fmt: skip
+                    self._rod_lo_adj, self._rod_hi_adj, self._leg_layout[0], vmax)  # fmt: skip
         if self._m_la or self._m_lf:
             prv, nxt, inv_dt = self._la_fd
             pts = (self._la_pt.astype(np.int64), prv.astype(np.int64), nxt.astype(np.int64),
@@ -1426,9 +1484,10 @@ class MPCWashout:
         else:
             pts = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
         amax = 1e9 if recover else float(prm.leg_acc_max_mps2 or 0.0)
-        la_args = (*pts, self._la_row0 - m2 if self._m_la else -1, amax)
+        _m_lv, la_row, lf_row = self._leg_layout
+        la_args = (*pts, la_row, amax)
         fmax = 1e9 if recover else float(prm.leg_force_max_n or 0.0) * 1e-3
-        lf_args = (self._lf_row0 - m2 if self._m_lf else -1, fmax, *self.payload.kernel_args)
+        lf_args = (lf_row, fmax, *self.payload.kernel_args)
         return brake_args, rod_args, la_args, lf_args
 
     def _leg_acc_drift(self, jac: F64, vbar: F64) -> F64:
@@ -1452,30 +1511,14 @@ class MPCWashout:
         self._yaw_cs = (cy, sy)
         if not same_yaw:
             self._box_mix(cy, sy)
-        gp_t = self._brk_mix[0](cy, sy)
-        gv_t = self._brk_mix[1](cy, sy)
-        np.multiply(self._brk_c[:, None], gv_t, out=a_t[mb:m2])
-        a_t[mb:m2] += gp_t
+        mix_p, mix_v = (m.kernel_args for m in self._brk_mix)
+        _yawed_brake_rows(mix_p, mix_v, self._brk_c, cy, sy, a_t[mb:m2])
         if self.problem.rods is None:
             return a_t
-        jac, brake, jac_la = self._rod_lin
-        m3 = m2 + self._m_rod
-        p_t = self._rod_mix[0](cy, sy)
-        v_t = self._rod_mix[1](cy, sy)
-        _a, a_vel = RodRows.envelope_matrix(jac, brake, p_t, v_t, out=a_t[m3 - self._m_rod : m3])
-        if self._m_lv:
-            a_t[m3 : m3 + self._m_lv] = a_vel[: self._m_lv]
-        if self._m_la or self._m_lf:
-            tr = self._tr_mix.out if same_yaw else self._tr_mix(cy, sy)
-            n_la, n_u = self._la_pt.size, tr.shape[1]
-            tr_moves = tr[: 6 * n_la].reshape(n_la, 6, n_u)
-            m4 = m3 + self._m_lv
-            if self._m_la:
-                out = a_t[m4 : m4 + self._m_la].reshape(n_la, 6, n_u)
-                np.matmul(jac_la, tr_moves, out=out)
-            if self._m_lf:
-                out = a_t[m4 + self._m_la :].reshape(n_la, 6, n_u)
-                np.matmul(self._lf_map, tr_moves, out=out)
+        tr = self._tr_mix.out if same_yaw else self._tr_mix(cy, sy)
+        mix_p, mix_v = (m.kernel_args for m in self._rod_mix)
+        leg_lin = (*self._rod_lin, self._lf_map)
+        _yawed_leg_rows(mix_p, mix_v, cy, sy, leg_lin, tr, self._leg_layout, a_t[m2:])
         return a_t
 
     def _rotated_rows(self, cy: float, sy: float) -> F64:
