@@ -66,6 +66,7 @@ from stewart_twin.platform.kinematics import (
     StewartGeometry,
     leg_lengths,
     lengths_and_jacobian,
+    pose_leg_lengths,
     poses_lengths_and_jacobian,
 )
 from stewart_twin.washout.base import PoseCommand
@@ -827,6 +828,94 @@ def _yawed_leg_rows(
             out[lf_row + 6 * j : lf_row + 6 * j + 6] = np.dot(lf_map[j], tr[6 * j : 6 * j + 6])
 
 
+@njit(cache=True)
+def _box_and_brake_rows(
+    x0: F64, box: tuple[F64, F64, F64], brk: tuple, a_brk: F64, bl: F64, bu: F64
+) -> F64:
+    """The Table 4 box rows' bounds for state ``x0`` (their matrix is fixed), then the
+    stopping-envelope rows ``G_p + c G_v`` into ``a_brk`` and their bounds, linearised about the
+    present rate: ``c = |v0| / (2 a_max)`` (s), returned. Bounds into ``bl``, ``bu`` (box rows
+    first)."""
+    ax, lo, hi = box
+    gp, gv, fp, fv, acc_max, brk_lo, brk_hi = brk
+    off = np.dot(ax, x0)
+    m_box = off.size
+    for r in range(m_box):
+        bl[r] = lo[r] - off[r]
+        bu[r] = hi[r] - off[r]
+    c = np.empty(6)
+    for i in range(6):
+        c[i] = abs(x0[6 + i]) / (2.0 * acc_max[i])
+        for j in range(a_brk.shape[1]):
+            a_brk[i, j] = gp[i, j] + c[i] * gv[i, j]
+    off_p = np.dot(fp, x0)
+    off_v = np.dot(fv, x0)
+    for i in range(6):
+        o = off_p[i] + c[i] * off_v[i]
+        bl[m_box + i] = brk_lo[i] - o
+        bu[m_box + i] = brk_hi[i] - o
+    return c
+
+
+@njit(cache=True)
+def _clip(v: float, lo: float, hi: float) -> float:
+    """``np.minimum(np.maximum(v, lo), hi)`` of one value (NaN kept, a tie gives the bound)."""
+    if not v > lo and v == v:
+        v = lo
+    if not v < hi and v == v:
+        v = hi
+    return v
+
+
+@njit(cache=True)
+def _advance(a0: F64, b0: F64, x: F64, u: F64, lb: F64, ub: F64, yaw: bool) -> tuple[F64, F64]:
+    """The model's state one period on under input ``u`` clipped to ``[lb, ub]`` (6,):
+    ``(x_next, u_clipped)``. With ``yaw``, the platform translates by ``u`` in the fixed frame
+    and the head feels it in the platform's yawed frame (angle ``x[5]``)."""
+    uc = np.empty(6)
+    for i in range(6):
+        uc[i] = _clip(u[i], lb[i], ub[i])
+    if not yaw:
+        xn = np.dot(a0, x)
+        xn += np.dot(b0, uc)
+        return xn, uc
+    u_head = _rot_xy(uc, -x[5])
+    xn = np.dot(a0, x)
+    xn += np.dot(b0, u_head)
+    xn[:12] += np.dot(b0[:12], uc - u_head)
+    return xn, uc
+
+
+@njit(cache=True)
+def _moves_in_fixed_frame(moves: F64, cy: float, sy: float) -> F64:
+    """Copy of the stacked moves (6 per move) with every move's x / y rotated by the yaw of
+    cosine ``cy`` and sine ``sy``: yaw-frame moves as fixed-frame ones."""
+    out = moves.copy()
+    for i in range(0, moves.size, 6):
+        px, py = moves[i], moves[i + 1]
+        out[i] = cy * px - sy * py
+        out[i + 1] = sy * px + cy * py
+    return out
+
+
+@njit(cache=True)
+def _realised_violations(
+    x: F64, u: F64, bounds: tuple, ik_args: tuple[F64, F64, float]
+) -> tuple[float, float, float, float, F64]:
+    """Violations of the realised pose, rate and input (own units) of Table 4, of the leg
+    lengths (m) of the rod range, and those leg lengths (6,) (m)."""
+    pos_lo, pos_hi, vel_lo, vel_hi, acc_lo, acc_hi, rod_lo, rod_hi = bounds
+    pose = x[0:6]
+    ll = pose_leg_lengths(pose, *ik_args)
+    return (
+        bound_violation(pose, pos_lo, pos_hi),
+        bound_violation(x[6:12], vel_lo, vel_hi),
+        bound_violation(u, acc_lo, acc_hi),
+        bound_violation(ll, rod_lo, rod_hi),
+        ll,
+    )
+
+
 def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
     """``m @ tr[i]`` for the three parts of ``T(psi) R^-1`` (see :class:`_YawMix`)."""
     return tuple(np.ascontiguousarray(m @ t) for t in tr)  # type: ignore[return-value]
@@ -1031,11 +1120,7 @@ class MPCWashout:
         self.dt_s = float(dt_s)
         self.limits = limits
         self._neg_vel_max = -np.asarray(limits.vel_max, dtype=float)
-        self._neg_acc_max = -np.asarray(limits.acc_max, dtype=float)
         self.geometry = geometry or GEOMETRY
-        self._rod_range = tuple(
-            np.full(6, v) for v in (self.geometry.rod_min_m, self.geometry.rod_max_m)
-        )
         self.vestibular = vestibular or DEFAULT_MODEL
         self.problem = build_mpc_problem(
             self.params, self.dt_s, limits, self.geometry, self.vestibular
@@ -1050,8 +1135,8 @@ class MPCWashout:
             )
         # Hot-loop constants.
         self._ves_d = self.vestibular.ss.discretize(self.dt_s)
-        self._a0 = p.pred.steps[0].a
-        self._b0 = p.pred.steps[0].b
+        self._a0 = np.ascontiguousarray(p.pred.steps[0].a)
+        self._b0 = np.ascontiguousarray(p.pred.steps[0].b)
         self._fxr = p.cost.fr @ p.ref_x
         self._fur = p.cost.fr @ p.ref_u
         self._fut = p.cost.fr @ p.ref_u_transient
@@ -1089,6 +1174,22 @@ class MPCWashout:
         # their bounds: the Table 4 box less the plan's box margin
         self._brk_lo = limits.pos_min + prm.box_margin
         self._brk_hi = limits.pos_max - prm.box_margin
+        acc_max = np.asarray(limits.acc_max, dtype=float)
+        self._box_brk_args = (
+            (p.box.ax, p.box.lo, p.box.hi),
+            (*self._brk[:4], acc_max, self._brk_lo, self._brk_hi),
+        )
+        self._u_range = (np.ascontiguousarray(p.lb[:6]), np.ascontiguousarray(p.ub[:6]))
+        self._realised_bounds = (
+            np.asarray(limits.pos_min, dtype=float),
+            np.asarray(limits.pos_max, dtype=float),
+            self._neg_vel_max,
+            np.asarray(limits.vel_max, dtype=float),
+            -acc_max,
+            acc_max,
+            np.full(6, self.geometry.rod_min_m),
+            np.full(6, self.geometry.rod_max_m),
+        )
         m_brk = 6
         self._a_full = np.zeros((m_box + m_brk + m_rod + m_lv + m_la + m_lf, p.pred.n_u))
         self._m_rod, self._m_lv, self._m_la, self._m_lf = m_rod, m_lv, m_la, m_lf
@@ -1264,16 +1365,7 @@ class MPCWashout:
             st.iterations.append(-1)
         if u is None:
             u = self._fallback()
-        x = self._x
-        u = np.minimum(np.maximum(u, self.problem.lb[:6]), self.problem.ub[:6])  # np.clip
-        if self.params.yaw_frame:
-            # The platform translates by u (fixed frame); the head feels it in the yawed frame.
-            u_head = _rot_xy(u, -x[5])
-            xn = self._a0 @ x + self._b0 @ u_head
-            xn[:12] += self._b0[:12] @ (u - u_head)
-            self._x = xn
-        else:
-            self._x = self._a0 @ x + self._b0 @ u
+        self._x, u = _advance(self._a0, self._b0, self._x, u, *self._u_range, self.params.yaw_frame)
         self._u_prev = u
         self._check_realised(u)
         st.step_times_s.append(time.perf_counter() - t0)
@@ -1385,10 +1477,7 @@ class MPCWashout:
         soft_step = x_qp is not res.x
         plan = x_qp
         if yaw:  # the plan is kept as fixed-frame inputs
-            plan = x_qp.copy()
-            px, py = plan[0::6].copy(), plan[1::6].copy()
-            plan[0::6] = cy * px - sy * py
-            plan[1::6] = sy * px + cy * py
+            plan = _moves_in_fixed_frame(x_qp, cy, sy)
         if not soft_step:  # a relaxed plan breaks its rows by design (counted as slack)
             viol = max(row_violation(self._a_full, plan, bl, bu), bound_violation(x_qp, lb, ub))
             st.max_qp_violation = max(st.max_qp_violation, viol)
@@ -1401,19 +1490,13 @@ class MPCWashout:
     def _constraint_rows(self, x0: F64) -> tuple[F64, F64]:
         """Fill the changing rows of ``_a_full`` for state ``x0``; bounds ``bl``, ``bu``."""
         p = self.problem
-        bl_box, bu_box = p.box.bounds(x0)
-        gp, gv, fp, fv, _kb = self._brk
-        # Linearise the stopping envelope about the present rate (it changes by at most
+        # The stopping envelope is linearised about the present rate (it changes by at most
         # a_max * 2 dt before that point).
-        c = np.abs(x0[VEL]) / (2.0 * self.limits.acc_max)
-        self._brk_c = c
         mb, m2 = self._m_box, self._m_box + self._m_brk
-        self._a_full[mb:m2] = gp + c[:, None] * gv
-        off = fp @ x0 + c * (fv @ x0)
         n_rows = self._a_full.shape[0]
         bl, bu = np.empty(n_rows), np.empty(n_rows)
-        bl[:mb], bu[:mb] = bl_box, bu_box
-        bl[mb:m2], bu[mb:m2] = self._brk_lo - off, self._brk_hi - off
+        box, brk = self._box_brk_args
+        self._brk_c = _box_and_brake_rows(x0, box, brk, self._a_full[mb:m2], bl, bu)
         if p.rods is not None:
             self._rod_rows(x0, m2, bl[m2:], bu[m2:])
         return bl, bu
@@ -1607,17 +1690,11 @@ class MPCWashout:
 
     def _check_realised(self, u: F64) -> None:
         st = self.stats
-        lim = self.limits
-        pose, vel = self._x[POS], self._x[VEL]
-        box = max(
-            bound_violation(pose, lim.pos_min, lim.pos_max),
-            bound_violation(vel, self._neg_vel_max, lim.vel_max),
-            bound_violation(u, self._neg_acc_max, lim.acc_max),
+        v_pos, v_vel, v_acc, rod, ll = _realised_violations(
+            self._x, u, self._realised_bounds, self.geometry.ik_args
         )
-        st.max_box_violation = max(st.max_box_violation, box)
-        ll = leg_lengths(pose, self.geometry)
+        st.max_box_violation = max(st.max_box_violation, max(v_pos, v_vel, v_acc))
         self._ll0 = ll
-        rod = bound_violation(ll, *self._rod_range)
         st.max_rod_violation_m = max(st.max_rod_violation_m, rod)
 
     # -- introspection -------------------------------------------------------------------------
