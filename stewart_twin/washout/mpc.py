@@ -916,6 +916,44 @@ def _realised_violations(
     )
 
 
+@njit(cache=True)
+def _in_yaw_frame(x0: F64, u_prev: F64, yaw: bool) -> tuple[F64, F64]:
+    """The state (24,) and the previous input (6,) with their x / y pose, rate and input
+    components in the platform's present yaw frame (angle ``x0[5]``); as they are without
+    ``yaw``."""
+    if not yaw:
+        return x0, u_prev
+    xc = x0.copy()
+    xc[0:2] = _rot_xy(x0[0:2], -x0[5])
+    xc[6:8] = _rot_xy(x0[6:8], -x0[5])
+    return xc, _rot_xy(u_prev, -x0[5])
+
+
+@njit(cache=True)
+def _causal_gradient(
+    maps: tuple[F64, F64, F64, F64],
+    xc: F64,
+    xr: F64,
+    sustained: F64,
+    cue: F64,
+    split_active: bool,
+    u_prev: F64,
+    jerk_g0: F64,
+) -> F64:
+    """The QP's gradient ``f`` (n_u,) with the causal reference: ``fx xc + fxr xr + fur s``,
+    plus ``fut (cue - s)`` when the cue split is active (else that part is zero), less the
+    jerk cost's ``g0 u_prev`` on the first move (``jerk_g0`` empty: no jerk cost)."""
+    fx, fxr, fur, fut = maps
+    f = np.dot(fx, xc)
+    f += np.dot(fxr, xr)
+    f += np.dot(fur, sustained)
+    if split_active:
+        f += np.dot(fut, cue - sustained)
+    for i in range(jerk_g0.size):
+        f[i] -= jerk_g0[i] * u_prev[i]
+    return f
+
+
 def _yaw_parts(m: F64, tr: tuple[F64, F64, F64]) -> tuple[F64, F64, F64]:
     """``m @ tr[i]`` for the three parts of ``T(psi) R^-1`` (see :class:`_YawMix`)."""
     return tuple(np.ascontiguousarray(m @ t) for t in tr)  # type: ignore[return-value]
@@ -1137,9 +1175,12 @@ class MPCWashout:
         self._ves_d = self.vestibular.ss.discretize(self.dt_s)
         self._a0 = np.ascontiguousarray(p.pred.steps[0].a)
         self._b0 = np.ascontiguousarray(p.pred.steps[0].b)
-        self._fxr = p.cost.fr @ p.ref_x
-        self._fur = p.cost.fr @ p.ref_u
-        self._fut = p.cost.fr @ p.ref_u_transient
+        # the causal reference's gradient maps: fx x0 + fxr x_ref + fur sustained + fut transient
+        self._gradient_maps = tuple(
+            np.ascontiguousarray(m)
+            for m in (p.cost.fx, *(p.cost.fr @ r for r in (p.ref_x, p.ref_u, p.ref_u_transient)))
+        )
+        self._jerk_g0 = np.zeros(0) if p.jerk_g0 is None else np.asarray(p.jerk_g0, dtype=float)
         self._split = CueSplit(
             self.dt_s,
             np.asarray(self.params.causal_sustained_s),
@@ -1419,21 +1460,17 @@ class MPCWashout:
             # Decision variables: translational accelerations in the platform's present yaw
             # frame (what the head feels); the cost's model states are expressed in it.
             cy, sy = math.cos(x0[5]), math.sin(x0[5])
-            xc = x0.copy()
-            xc[0:2] = _rot_xy(x0[0:2], -x0[5])
-            xc[6:8] = _rot_xy(x0[6:8], -x0[5])
-            u_prev = _rot_xy(self._u_prev, -x0[5])
-        else:
-            xc, u_prev = x0, self._u_prev
+        xc, u_prev = _in_yaw_frame(x0, self._u_prev, yaw)
         if self.params.reference == "preview":
             f = p.cost.fx @ xc + p.cost.fr @ self._reference_horizon()
+            if p.jerk_g0 is not None:
+                f[:6] -= p.jerk_g0 * u_prev
         else:
-            sus = self._split.sustained
-            f = p.cost.fx @ xc + self._fxr @ self._xr + self._fur @ sus
-            if self._split.active:  # else the transient part is zero
-                f += self._fut @ (self._cue - sus)
-        if p.jerk_g0 is not None:
-            f[:6] -= p.jerk_g0 * u_prev
+            split = self._split
+            f = _causal_gradient(
+                self._gradient_maps, xc, self._xr, split.sustained, self._cue, split.active,
+                u_prev, self._jerk_g0,
+            )  # fmt: skip
         bl, bu = self._constraint_rows(x0)
         a_changed = True
         lb, ub, n_static = p.lb, p.ub, self._m_box
