@@ -11,6 +11,7 @@ import pytest
 from stewart_twin.core.limits import TABLE4
 from stewart_twin.cues.base import CueSample
 from stewart_twin.perception.vestibular import DEFAULT_MODEL, TABLE1, TILT_MATRIX
+from stewart_twin.platform.dynamics import leg_force_map
 from stewart_twin.platform.kinematics import (
     GEOMETRY,
     leg_lengths,
@@ -253,6 +254,84 @@ def violent_cue(t: float):
     )
     w = np.array([1.0 * (1.5 < t < 3.0), -0.8 * (3.0 < t < 4.0), 0.6 * np.sin(2.0 * t)])
     return f, w
+
+
+def _rows_by_formula(mpc: MPCWashout, x0: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The changing rows of ``_a_full`` and all bounds for state ``x0``, composed in numpy from
+    the rows' definitions (the Table 4 box, the stopping envelope, rods with their first-point
+    adjustment, leg speed, leg acceleration with its ``J_dot v`` term, leg force in kN)."""
+    p, prm, lim = mpc.problem, mpc.params, mpc.limits
+    rods: RodRows = p.rods
+    bl_box, bu_box = p.box.bounds(x0)
+    gp, gv, fp, fv, _kb = mpc._brk
+    c = np.abs(x0[VEL]) / (2.0 * lim.acc_max)
+    a_brk = gp + c[:, None] * gv
+    off = fp @ x0 + c * (fv @ x0)
+    if mpc._plan_age > 0 or not mpc._have_plan:
+        k_n = rods.points.size
+        pbar, vbar = np.tile(x0[POS], (k_n, 1)), np.tile(x0[VEL], (k_n, 1))
+    else:
+        pbar = rods.linearisation_poses(x0, mpc._plan, lim.pos_min, lim.pos_max)
+        vbar = rods.linearisation_rates(x0, mpc._plan, -lim.vel_max, lim.vel_max)
+    lbar, jac = lengths_and_jacobian(pbar)
+    brake = np.zeros(len(pbar))  # one period plus half the slowest DOF's / leg's stopping time
+    for k in range(1, len(pbar)):
+        t_dof = max(0.0, *(abs(vbar[k, j]) / lim.acc_max[j] for j in range(6)))
+        jv = [abs(sum((jac[k, i, j] * vbar[k, j] for j in range(6)), 0.0)) for i in range(6)]
+        t_leg = max(0.0, *(min(v, prm.leg_vel_max_mps) for v in jv)) / prm.rod_brake_acc_mps2
+        brake[k] = DT + 0.5 * max(t_dof, t_leg)
+    a_rod, lo_rod, hi_rod, a_vel, off_vel = rods.envelope_rows(x0, pbar, brake)
+    m_lv, la_pt = mpc._m_lv, mpc._la_pt
+    vmax, amax = prm.leg_vel_max_mps, prm.leg_acc_max_mps2
+    fmax = prm.leg_force_max_n * 1e-3
+    drift = mpc._leg_acc_drift(jac, vbar)
+    f_map, f_static = leg_force_map(pbar[la_pt], jac[la_pt], mpc.payload)
+    a_la = np.zeros((6 * la_pt.size, p.pred.n_u))
+    a_lf = np.zeros_like(a_la)
+    for j in range(la_pt.size):
+        a_la[6 * j : 6 * j + 6, 6 * j : 6 * j + 6] = jac[la_pt[j]]
+        a_lf[6 * j : 6 * j + 6, 6 * j : 6 * j + 6] = f_map[j] * 1e-3
+    rows = np.vstack([p.box.a, a_brk, a_rod, a_vel[:m_lv], a_la, a_lf])
+    f0 = f_static.ravel() * 1e-3
+    bl = np.concatenate([bl_box, mpc._brk_lo - off, lo_rod + mpc._rod_lo_adj,
+                         -vmax - off_vel[:m_lv], -amax - drift, -fmax - f0])  # fmt: skip
+    bu = np.concatenate([bu_box, mpc._brk_hi - off, hi_rod + mpc._rod_hi_adj,
+                         vmax - off_vel[:m_lv], amax - drift, fmax - f0])  # fmt: skip
+    return rows, bl, bu
+
+
+def test_compiled_rows_equal_their_formulas() -> None:
+    """Every QP row and bound the compiled step assembles equals its definition composed in
+    numpy, along a run that drives the platform to its rods (plans followed and, after a
+    forced fallback, the present pose held); the rows on DAQP's variables equal the fixed-frame
+    rows times the yaw change of variables ``T(psi) R^-1``."""
+    mpc = MPCWashout()
+    mpc.reset(CueSample(0.0, ONE_G_MPS2.copy(), np.zeros(3)))
+    checked = held = 0
+    reach_m = 0.0
+    for k in range(400):
+        f, w = violent_cue(k * DT)
+        mpc.step(CueSample(k * DT, ONE_G_MPS2 + f, w))
+        if k == 200:
+            mpc._plan_age = 1  # as after a fallback: the rods are linearised about the held pose
+        if k % 25 and k != 200:
+            continue
+        x0 = mpc._x.copy()
+        held += mpc._plan_age > 0
+        bl, bu = mpc._constraint_rows(x0)
+        rows, bl_ref, bu_ref = _rows_by_formula(mpc, x0)
+        assert mpc._a_full.tobytes() == rows.tobytes()
+        assert bl.tobytes() == bl_ref.tobytes() and bu.tobytes() == bu_ref.tobytes()
+        cy, sy = math.cos(x0[5]), math.sin(x0[5])
+        a_t = mpc._transformed_rows(cy, sy).copy()
+        t_psi = np.eye(mpc.problem.pred.n_u)
+        for i in range(0, t_psi.shape[0], 6):
+            t_psi[i : i + 2, i : i + 2] = [[cy, -sy], [sy, cy]]
+        np.testing.assert_allclose(a_t, rows @ t_psi @ mpc._rinv, rtol=0, atol=1e-12)
+        checked += 1
+        reach_m = max(reach_m, float(np.max(np.abs(mpc._ll0 - GEOMETRY.neutral_leg_lengths_m))))
+    assert checked == 16 and held == 1
+    assert reach_m > 0.2  # far out along the legs' stroke
 
 
 def test_large_inputs_respect_every_bound_and_exact_rods() -> None:
