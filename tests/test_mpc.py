@@ -19,7 +19,17 @@ from stewart_twin.platform.kinematics import (
     pose_rate_jacobian,
 )
 from stewart_twin.washout.base import Washout
-from stewart_twin.washout.mpc import ONE_G_MPS2, MPCParams, MPCWashout
+from stewart_twin.washout.mpc import (
+    ONE_G_MPS2,
+    MPCParams,
+    MPCWashout,
+    _advance,
+    _gradient,
+    _in_yaw_frame,
+    _leg_acc_drift,
+    _moves_in_fixed_frame,
+    _realised_violations,
+)
 from stewart_twin.washout.platform_model import (
     POS,
     VEL,
@@ -37,6 +47,11 @@ from stewart_twin.washout.qp import (
 )
 
 DT = 0.01
+
+
+def _drift(mpc: MPCWashout, jac: np.ndarray, vbar: np.ndarray) -> np.ndarray:
+    """The MPC's ``J_dot v`` (m/s^2) at its leg-acceleration points, (6 n_la,)."""
+    return _leg_acc_drift(jac, vbar, mpc._la_pt, *mpc._la_fd)
 
 
 def run(mpc: MPCWashout, cue_fn, n: int):
@@ -256,70 +271,113 @@ def violent_cue(t: float):
     return f, w
 
 
-def _rows_by_formula(mpc: MPCWashout, x0: np.ndarray) -> tuple[np.ndarray, ...]:
+def _rows_by_formula(mpc: MPCWashout, x0: np.ndarray) -> tuple:
     """The changing rows of ``_a_full`` and all bounds for state ``x0``, composed in numpy from
     the rows' definitions (the Table 4 box, the stopping envelope, rods with their first-point
-    adjustment, leg speed, leg acceleration with its ``J_dot v`` term, leg force in kN)."""
+    adjustment, leg speed, leg acceleration with its ``J_dot v`` term, leg force in kN; without
+    the envelope and with the leg bounds lifted while recovering), and whether it recovers."""
     p, prm, lim = mpc.problem, mpc.params, mpc.limits
     rods: RodRows = p.rods
     bl_box, bu_box = p.box.bounds(x0)
     gp, gv, fp, fv, _kb = mpc._brk
     c = np.abs(x0[VEL]) / (2.0 * lim.acc_max)
-    a_brk = gp + c[:, None] * gv
     off = fp @ x0 + c * (fv @ x0)
+    rows = [p.box.a, gp + c[:, None] * gv]
+    bl, bu = [bl_box, mpc._brk_lo - off], [bu_box, mpc._brk_hi - off]
     if mpc._plan_age > 0 or not mpc._have_plan:
         k_n = rods.points.size
         pbar, vbar = np.tile(x0[POS], (k_n, 1)), np.tile(x0[VEL], (k_n, 1))
     else:
-        pbar = rods.linearisation_poses(x0, mpc._plan, lim.pos_min, lim.pos_max)
-        vbar = rods.linearisation_rates(x0, mpc._plan, -lim.vel_max, lim.vel_max)
+        pbar = np.clip(
+            (rods.p.reshape(-1, rods.p.shape[2]) @ mpc._plan
+             + rods.px.reshape(-1, rods.px.shape[2]) @ x0).reshape(-1, 6),
+            lim.pos_min, lim.pos_max,
+        )  # fmt: skip
+        vbar = np.clip(
+            (rods.v.reshape(-1, rods.v.shape[2]) @ mpc._plan
+             + rods.vx.reshape(-1, rods.vx.shape[2]) @ x0).reshape(-1, 6),
+            -lim.vel_max, lim.vel_max,
+        )  # fmt: skip
     lbar, jac = lengths_and_jacobian(pbar)
+    recover = prm.soft_price is None and mpc._recovering(x0, jac[0])
     brake = np.zeros(len(pbar))  # one period plus half the slowest DOF's / leg's stopping time
+    v_cap = math.inf if prm.leg_vel_max_mps is None else prm.leg_vel_max_mps
     for k in range(1, len(pbar)):
+        if prm.rod_brake_acc_mps2 is None or recover:
+            break
         t_dof = max(0.0, *(abs(vbar[k, j]) / lim.acc_max[j] for j in range(6)))
         jv = [abs(sum((jac[k, i, j] * vbar[k, j] for j in range(6)), 0.0)) for i in range(6)]
-        t_leg = max(0.0, *(min(v, prm.leg_vel_max_mps) for v in jv)) / prm.rod_brake_acc_mps2
+        t_leg = max(0.0, *(min(v, v_cap) for v in jv)) / prm.rod_brake_acc_mps2
         brake[k] = DT + 0.5 * max(t_dof, t_leg)
     a_rod, lo_rod, hi_rod, a_vel, off_vel = rods.envelope_rows(x0, pbar, brake)
-    m_lv, la_pt = mpc._m_lv, mpc._la_pt
-    vmax, amax = prm.leg_vel_max_mps, prm.leg_acc_max_mps2
-    fmax = prm.leg_force_max_n * 1e-3
-    drift = mpc._leg_acc_drift(jac, vbar)
-    f_map, f_static = leg_force_map(pbar[la_pt], jac[la_pt], mpc.payload)
-    a_la = np.zeros((6 * la_pt.size, p.pred.n_u))
-    a_lf = np.zeros_like(a_la)
-    for j in range(la_pt.size):
-        a_la[6 * j : 6 * j + 6, 6 * j : 6 * j + 6] = jac[la_pt[j]]
-        a_lf[6 * j : 6 * j + 6, 6 * j : 6 * j + 6] = f_map[j] * 1e-3
-    rows = np.vstack([p.box.a, a_brk, a_rod, a_vel[:m_lv], a_la, a_lf])
-    f0 = f_static.ravel() * 1e-3
-    bl = np.concatenate([bl_box, mpc._brk_lo - off, lo_rod + mpc._rod_lo_adj,
-                         -vmax - off_vel[:m_lv], -amax - drift, -fmax - f0])  # fmt: skip
-    bu = np.concatenate([bu_box, mpc._brk_hi - off, hi_rod + mpc._rod_hi_adj,
-                         vmax - off_vel[:m_lv], amax - drift, fmax - f0])  # fmt: skip
-    return rows, bl, bu
+    rows.append(a_rod)
+    bl.append(lo_rod + mpc._rod_lo_adj)
+    bu.append(hi_rod + mpc._rod_hi_adj)
+    lifted = 1e9
+    if mpc._m_lv:
+        vmax = lifted if recover else prm.leg_vel_max_mps
+        rows.append(a_vel[: mpc._m_lv])
+        bl.append(-vmax - off_vel[: mpc._m_lv])
+        bu.append(vmax - off_vel[: mpc._m_lv])
+    if mpc._m_la or mpc._m_lf:
+        la_pt = mpc._la_pt
+        blocks = np.zeros((6 * la_pt.size, p.pred.n_u))
+    if mpc._m_la:
+        a_la = blocks.copy()
+        for j in range(la_pt.size):
+            a_la[6 * j : 6 * j + 6, 6 * j : 6 * j + 6] = jac[la_pt[j]]
+        amax = lifted if recover else prm.leg_acc_max_mps2
+        drift = _drift(mpc, jac, vbar)
+        rows.append(a_la)
+        bl.append(-amax - drift)
+        bu.append(amax - drift)
+    if mpc._m_lf:
+        f_map, f_static = leg_force_map(pbar[la_pt], jac[la_pt], mpc.payload)
+        a_lf = blocks.copy()
+        for j in range(la_pt.size):
+            a_lf[6 * j : 6 * j + 6, 6 * j : 6 * j + 6] = f_map[j] * 1e-3
+        fmax = lifted if recover else prm.leg_force_max_n * 1e-3
+        f0 = f_static.ravel() * 1e-3
+        rows.append(a_lf)
+        bl.append(-fmax - f0)
+        bu.append(fmax - f0)
+    return np.vstack(rows), np.concatenate(bl), np.concatenate(bu), recover
 
 
-def test_compiled_rows_equal_their_formulas() -> None:
+@pytest.mark.parametrize(
+    "params",
+    [
+        MPCParams(),
+        MPCParams(soft_price=None),  # the state may need recovering: rows dropped and lifted
+        MPCParams(leg_acc_max_mps2=None, leg_force_max_n=None),
+        MPCParams(leg_vel_max_mps=None, leg_force_max_n=None, rod_brake_acc_mps2=None),
+    ],
+    ids=["default", "hard", "no-acc-force", "no-speed-force-envelope"],
+)
+def test_compiled_rows_equal_their_formulas(params: MPCParams) -> None:
     """Every QP row and bound the compiled step assembles equals its definition composed in
-    numpy, along a run that drives the platform to its rods (plans followed and, after a
-    forced fallback, the present pose held); the rows on DAQP's variables equal the fixed-frame
-    rows times the yaw change of variables ``T(psi) R^-1``."""
-    mpc = MPCWashout()
+    numpy, along a run that drives the platform to its rods (plans followed; after a forced
+    fallback, the present pose held; a state whose legs move too fast, which the hard QP
+    recovers from), for row groups present and absent; the rows on DAQP's variables equal the
+    fixed-frame rows times the yaw change of variables ``T(psi) R^-1``."""
+    mpc = MPCWashout(params)
     mpc.reset(CueSample(0.0, ONE_G_MPS2.copy(), np.zeros(3)))
-    checked = held = 0
+    checked = held = recovering = 0
     reach_m = 0.0
     for k in range(400):
         f, w = violent_cue(k * DT)
         mpc.step(CueSample(k * DT, ONE_G_MPS2 + f, w))
         if k == 200:
             mpc._plan_age = 1  # as after a fallback: the rods are linearised about the held pose
-        if k % 25 and k != 200:
-            continue
         x0 = mpc._x.copy()
+        if k == 300:
+            x0[VEL] = 0.8  # legs faster than their bound: a state to recover from (hard rows)
+        rows, bl_ref, bu_ref, recover = _rows_by_formula(mpc, x0)
+        if k % 25 and not recover:
+            continue
         held += mpc._plan_age > 0
+        recovering += recover
         bl, bu = mpc._constraint_rows(x0)
-        rows, bl_ref, bu_ref = _rows_by_formula(mpc, x0)
         assert mpc._a_full.tobytes() == rows.tobytes()
         assert bl.tobytes() == bl_ref.tobytes() and bu.tobytes() == bu_ref.tobytes()
         cy, sy = math.cos(x0[5]), math.sin(x0[5])
@@ -330,8 +388,10 @@ def test_compiled_rows_equal_their_formulas() -> None:
         np.testing.assert_allclose(a_t, rows @ t_psi @ mpc._rinv, rtol=0, atol=1e-12)
         checked += 1
         reach_m = max(reach_m, float(np.max(np.abs(mpc._ll0 - GEOMETRY.neutral_leg_lengths_m))))
-    assert checked == 16 and held == 1
+    assert checked >= 16 and held >= 1
     assert reach_m > 0.2  # far out along the legs' stroke
+    if params.soft_price is None:
+        assert recovering > 0
 
 
 def test_large_inputs_respect_every_bound_and_exact_rods() -> None:
@@ -785,14 +845,14 @@ def test_leg_acceleration_rows_carry_the_jacobian_rate_term() -> None:
     v = np.array([0.6, -0.5, 0.3, 0.3, 0.25, -0.3])
     pbar = p0 + v * t_rod[:, None]
     _, jac = lengths_and_jacobian(pbar)
-    drift = mpc._leg_acc_drift(jac, np.tile(v, (t_rod.size, 1))).reshape(-1, 6)
+    drift = _drift(mpc, jac, np.tile(v, (t_rod.size, 1))).reshape(-1, 6)
     h = 1e-4
     pts = pbar[mpc._la_pt]
     exact = (leg_lengths(pts + v * h) - 2 * leg_lengths(pts) + leg_lengths(pts - v * h)) / h**2
     assert np.abs(exact).max() > 0.5  # a term worth modelling at these rates
     np.testing.assert_allclose(drift, exact, atol=0.06)
     np.testing.assert_allclose(drift[:2], exact[:2], atol=0.01)  # the executed moves: 10 ms
-    held = mpc._leg_acc_drift(np.repeat(jac[:1], t_rod.size, axis=0), np.zeros((t_rod.size, 6)))
+    held = _drift(mpc, np.repeat(jac[:1], t_rod.size, axis=0), np.zeros((t_rod.size, 6)))
     np.testing.assert_array_equal(held, 0.0)
 
 
@@ -885,3 +945,56 @@ def test_broadband_input_switches_to_the_rough_air_set_and_back() -> None:
 def test_rough_air_params_validation_names_the_field(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):
         MPCParams(**{field: value})
+
+
+def test_step_kernels_against_numpy() -> None:
+    """The step's small kernels give the bits of their numpy expressions: the state's advance
+    (input clipped, the head's yawed frame), the yaw-frame state, the plan's frame change, the
+    gradient and the realised violations."""
+    mpc = MPCWashout()
+    rng = np.random.default_rng(3)
+    lb, ub = mpc._u_range
+    a0, b0 = mpc._a0, mpc._b0
+    for _ in range(200):
+        x = rng.normal(size=24) * 0.3
+        u = rng.normal(size=6) * 8.0
+        u[0] = ub[0]  # a tie with the bound
+        xn, uc = _advance(a0, b0, x, u, lb, ub, True)
+        u_ref = np.minimum(np.maximum(u, lb), ub)
+        c, s = math.cos(-x[5]), math.sin(-x[5])
+        u_head = u_ref.copy()
+        u_head[:2] = [c * u_ref[0] - s * u_ref[1], s * u_ref[0] + c * u_ref[1]]
+        x_ref = a0 @ x + b0 @ u_head
+        x_ref[:12] += b0[:12] @ (u_ref - u_head)
+        assert uc.tobytes() == u_ref.tobytes() and xn.tobytes() == x_ref.tobytes()
+        xn, _ = _advance(a0, b0, x, u, lb, ub, False)
+        assert xn.tobytes() == (a0 @ x + b0 @ u_ref).tobytes()
+        xc, u_prev = _in_yaw_frame(x, u, True)
+        xc_ref = x.copy()
+        for i in (0, 6):
+            xc_ref[i : i + 2] = [c * x[i] - s * x[i + 1], s * x[i] + c * x[i + 1]]
+        assert xc.tobytes() == xc_ref.tobytes() and u_prev[2:].tobytes() == u[2:].tobytes()
+        moves = rng.normal(size=mpc.problem.pred.n_u)
+        cy, sy = math.cos(x[5]), math.sin(x[5])
+        plan_ref = moves.copy()
+        plan_ref[0::6] = cy * moves[0::6] - sy * moves[1::6]
+        plan_ref[1::6] = sy * moves[0::6] + cy * moves[1::6]
+        assert _moves_in_fixed_frame(moves, cy, sy).tobytes() == plan_ref.tobytes()
+        fx, fr, fxr, fur, fut = mpc._gradient_maps
+        xr, sus, cue = rng.normal(size=fxr.shape[1]), rng.normal(size=6), rng.normal(size=6)
+        g0 = mpc._jerk_g0
+        f = _gradient(fx, xc, ((fxr, xr), (fur, sus), (fut, cue - sus)), u, g0)
+        f_ref = fx @ xc + fxr @ xr + fur @ sus
+        f_ref += fut @ (cue - sus)
+        f_ref[:6] -= g0 * u
+        assert f.tobytes() == f_ref.tobytes()
+        v_pos, v_vel, v_acc, v_rod, ll = _realised_violations(
+            x, u, mpc._realised_bounds, GEOMETRY.ik_args
+        )
+        lim = mpc.limits
+        assert v_pos == bound_violation(x[POS], lim.pos_min, lim.pos_max)
+        assert v_vel == max(0.0, float(np.max(np.abs(x[VEL]) - lim.vel_max)))
+        assert v_acc == max(0.0, float(np.max(np.abs(u) - lim.acc_max)))
+        assert ll.tobytes() == leg_lengths(x[POS]).tobytes()
+        over = np.maximum(GEOMETRY.rod_min_m - ll, ll - GEOMETRY.rod_max_m)
+        assert v_rod == max(0.0, float(np.max(over)))

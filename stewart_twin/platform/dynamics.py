@@ -26,7 +26,7 @@ from stewart_twin.core.frames import GRAVITY_MPS2, body_rate_entries, euler_matr
 
 F64 = NDArray[np.float64]
 
-__all__ = ["PAYLOAD", "PayloadParams", "leg_force_map", "mass_matrix_and_weight"]
+__all__ = ["PAYLOAD", "PayloadParams", "force_map", "leg_force_map", "mass_matrix_and_weight"]
 
 
 @dataclass(frozen=True)
@@ -67,12 +67,9 @@ class PayloadParams:
     def kernel_args(self) -> tuple[float, float, NDArray[np.float64], float]:
         """The payload as the compiled dynamics (:func:`force_map`) take it: mass (kg), centre
         of mass height (m), principal inertia (3,) (kg m^2), gravity (m/s^2)."""
-        return (
-            float(self.mass_kg),
-            float(self.com_height_m),
-            np.asarray(self.inertia_kgm2, dtype=float),
-            GRAVITY_MPS2,
-        )
+        inertia = np.array(self.inertia_kgm2, dtype=float)
+        inertia.flags.writeable = False
+        return float(self.mass_kg), float(self.com_height_m), inertia, GRAVITY_MPS2
 
 
 PAYLOAD = PayloadParams()

@@ -44,14 +44,15 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import literal_unroll, njit
 from numpy.typing import ArrayLike, NDArray
 
 from stewart_twin.core.frames import GRAVITY_MPS2
 from stewart_twin.core.limits import TABLE4, WorkspaceLimits
-from stewart_twin.core.numeric import all_finite
+from stewart_twin.core.numeric import all_finite, clip_value
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.base import CueSample
 from stewart_twin.perception.vestibular import (
@@ -93,10 +94,10 @@ from stewart_twin.washout.qp import (
     condensed_cost,
     constraint_points,
     envelope_fill,
-    envelope_offsets,
     input_bounds,
     jerk_cost,
     make_backend,
+    rod_envelope,
     row_violation,
 )
 from stewart_twin.washout.soft_qp import solve_soft
@@ -597,14 +598,14 @@ class _YawMix:
     def __init__(self, parts: tuple[F64, F64, F64], out: F64) -> None:
         n = out.shape[-1]
         p0, p1, p2 = (np.reshape(m, (-1, n)) for m in parts)
-        self._out2 = out.reshape(-1, n)
-        if not np.shares_memory(self._out2, out):
+        out2 = out.reshape(-1, n)
+        if not np.shares_memory(out2, out):
             raise ValueError("_YawMix: out must be contiguous")
-        self._rows = np.flatnonzero(np.any(p1 != 0.0, axis=1) | np.any(p2 != 0.0, axis=1))
-        r0, r1, r2 = (np.ascontiguousarray(m[self._rows]) for m in (p0, p1, p2))
-        np.copyto(self._out2, p0)
+        rows = np.flatnonzero(np.any(p1 != 0.0, axis=1) | np.any(p2 != 0.0, axis=1))
+        r0, r1, r2 = (np.ascontiguousarray(m[rows]) for m in (p0, p1, p2))
+        np.copyto(out2, p0)
         self.out = out
-        self.kernel_args = (r0, r1, r2, self._rows, self._out2)
+        self.kernel_args = (r0, r1, r2, rows, out2)
         """What :func:`_yaw_mix` takes: the reached rows of the parts, their indices, ``out``."""
 
     def __call__(self, cy: float, sy: float) -> F64:
@@ -615,21 +616,14 @@ class _YawMix:
 
 @njit(cache=True)
 def _yaw_mix(mix: tuple[F64, F64, F64, NDArray[np.int64], F64], cy: float, sy: float) -> F64:
-    """:class:`_YawMix` at cosine ``cy`` and sine ``sy``: its ``out`` as (rows, n)."""
+    """:class:`_YawMix` at cosine ``cy`` and sine ``sy``: ``out[rows[i]] = (r1[i] cy + r0[i])
+    + sy r2[i]`` entry by entry; returns ``out`` as (rows, n)."""
     r0, r1, r2, rows, out = mix
-    _yaw_mix_rows(r0, r1, r2, cy, sy, rows, out)
-    return out
-
-
-@njit(cache=True)
-def _yaw_mix_rows(
-    r0: F64, r1: F64, r2: F64, cy: float, sy: float, rows: NDArray[np.int64], out: F64
-) -> None:
-    """``out[rows[i]] = (r1[i] cy + r0[i]) + sy r2[i]``, entry by entry."""
     for i in range(rows.size):
         o = out[rows[i]]
         for j in range(r0.shape[1]):
             o[j] = r1[i, j] * cy + r0[i, j] + sy * r2[i, j]
+    return out
 
 
 @njit(cache=True)
@@ -677,7 +671,10 @@ def _leg_acc_drift(
     nxt: NDArray[np.int64],
     inv_dt: F64,
 ) -> F64:
-    """``(J[nxt] - J[prv]) / dt @ vbar[pts]`` per leg-acceleration point, flattened (m/s^2)."""
+    """``J_dot v`` (m/s^2) at the leg-acceleration rows' points, flattened ``(6 n_la,)``: the
+    legs' acceleration at a constant pose rate, ``(J[nxt] - J[prv]) / dt @ vbar[pts]``, by a
+    central (last point: backward) difference of the Jacobians along the linearisation
+    trajectory (0 about a held pose)."""
     out = np.empty(6 * pts.size)
     for m in range(pts.size):
         for i in range(6):
@@ -716,6 +713,30 @@ def _rod_linearisation(
     return pbar, vbar, lbar, jac
 
 
+class _LegRowArgs(NamedTuple):
+    """:func:`_leg_rows`' constant arguments (made by :meth:`MPCWashout._leg_row_arguments`)."""
+
+    rods: tuple  # RodRows.kernel_args
+    lo_adj: F64  # (6K,) first-point stroke adjustment of the rod rows' bounds (m)
+    hi_adj: F64
+    brake_on: bool  # the stopping envelope (else its seconds of travel are 0)
+    acc_max: F64  # (6,) Table 4 accelerations
+    leg_vel_cap: float  # leg speed the envelope's stopping time assumes at most (m/s)
+    rod_brake_acc: float  # leg deceleration of the envelope (m/s^2)
+    dt_s: float
+    m_lv: int  # leg-speed rows
+    vmax: float  # leg-speed bound (m/s)
+    la_pt: NDArray[np.int64]  # (n_la,) rod point of each leg-acceleration / force block
+    prv: NDArray[np.int64]  # (n_la,) its neighbours along the trajectory, for J_dot
+    nxt: NDArray[np.int64]
+    inv_dt: F64  # (n_la,) 1 / their time apart (1/s)
+    la_row: int  # first leg-acceleration row after the rods' first row (-1: none)
+    amax: float  # leg-acceleration bound (m/s^2)
+    lf_row: int  # first leg-force row after the rods' first row (-1: none)
+    fmax: float  # leg-force bound (kN)
+    payload: tuple  # PayloadParams.kernel_args
+
+
 @njit(cache=True)
 def _leg_rows(
     x0: F64,
@@ -723,10 +744,7 @@ def _leg_rows(
     vbar: F64,
     lbar: F64,
     jac: F64,
-    brake_args: tuple,
-    rod_args: tuple,
-    la_args: tuple,
-    lf_args: tuple,
+    args: _LegRowArgs,
     a_rows: F64,
     bl: F64,
     bu: F64,
@@ -736,43 +754,47 @@ def _leg_rows(
     rows of ``_a_full``) and their bounds into ``bl``, ``bu``.
 
     Returns the brake seconds (K,) (zeros without the envelope), the Jacobians at the
-    leg-acceleration points (n_la, 6, 6) and the leg-force map in kN (n_la, 6, 6).
+    leg-acceleration points (n_la, 6, 6) and the leg-force map in kN (n_la, 6, 6; (0, 6, 6)
+    without leg-force rows).
     """
-    brake_on, acc_max, leg_vel_cap, rod_brake_acc, dt_s = brake_args
-    p, v, px, vx, rod_lo, rod_hi, lo_adj, hi_adj, m_lv, vmax = rod_args
-    la_pt, prv, nxt, inv_dt, la_row, amax = la_args
-    lf_row, fmax, mass, com_h, inertia, g = lf_args
     k_n = jac.shape[0]
     m_rod = 6 * k_n
-    if brake_on:
-        brake = _brake_seconds(jac, vbar, acc_max, leg_vel_cap, rod_brake_acc, dt_s)
+    if args.brake_on:
+        brake = _brake_seconds(
+            jac, vbar, args.acc_max, args.leg_vel_cap, args.rod_brake_acc, args.dt_s
+        )
     else:
         brake = np.zeros(k_n)
-    a_vel = np.empty((m_rod, p.shape[2]))
-    envelope_fill(jac, brake, p, v, a_rows[:m_rod], a_vel)
-    off, off_vel = envelope_offsets(jac, lbar, pbar, px, vx, x0, brake)
+    lo_rod, hi_rod, a_vel, off_vel = rod_envelope(
+        jac, lbar, pbar, brake, args.rods, x0, a_rows[:m_rod]
+    )
     for r in range(m_rod):
-        bl[r] = (rod_lo - off[r]) + lo_adj[r]
-        bu[r] = (rod_hi - off[r]) + hi_adj[r]
-    for r in range(m_lv):
+        bl[r] = lo_rod[r] + args.lo_adj[r]
+        bu[r] = hi_rod[r] + args.hi_adj[r]
+    vmax = args.vmax
+    for r in range(args.m_lv):
         a_rows[m_rod + r] = a_vel[r]
         bl[m_rod + r] = -vmax - off_vel[r]
         bu[m_rod + r] = vmax - off_vel[r]
+    la_pt = args.la_pt
     n_la = la_pt.size
     jac_la = np.empty((n_la, 6, 6))
     for j in range(n_la):
         jac_la[j] = jac[la_pt[j]]
+    la_row, amax = args.la_row, args.amax
     if la_row >= 0:
         _put_diag_blocks(a_rows, la_row, jac_la)
-        drift = _leg_acc_drift(jac, vbar, la_pt, prv, nxt, inv_dt)
+        drift = _leg_acc_drift(jac, vbar, la_pt, args.prv, args.nxt, args.inv_dt)
         for r in range(drift.size):
             bl[la_row + r] = -amax - drift[r]
             bu[la_row + r] = amax - drift[r]
     lf_map = np.empty((0, 6, 6))
+    lf_row, fmax = args.lf_row, args.fmax
     if lf_row >= 0:
         q = np.empty((n_la, 6))
         for j in range(n_la):
             q[j] = pbar[la_pt[j]]
+        mass, com_h, inertia, g = args.payload
         f_map, f_static = force_map(q, jac_la, mass, com_h, inertia, g)
         lf_map = f_map * 1e-3
         _put_diag_blocks(a_rows, lf_row, lf_map)
@@ -858,23 +880,13 @@ def _box_and_brake_rows(
 
 
 @njit(cache=True)
-def _clip(v: float, lo: float, hi: float) -> float:
-    """``np.minimum(np.maximum(v, lo), hi)`` of one value (NaN kept, a tie gives the bound)."""
-    if not v > lo and v == v:
-        v = lo
-    if not v < hi and v == v:
-        v = hi
-    return v
-
-
-@njit(cache=True)
 def _advance(a0: F64, b0: F64, x: F64, u: F64, lb: F64, ub: F64, yaw: bool) -> tuple[F64, F64]:
     """The model's state one period on under input ``u`` clipped to ``[lb, ub]`` (6,):
     ``(x_next, u_clipped)``. With ``yaw``, the platform translates by ``u`` in the fixed frame
     and the head feels it in the platform's yawed frame (angle ``x[5]``)."""
     uc = np.empty(6)
     for i in range(6):
-        uc[i] = _clip(u[i], lb[i], ub[i])
+        uc[i] = clip_value(u[i], lb[i], ub[i])
     if not yaw:
         xn = np.dot(a0, x)
         xn += np.dot(b0, uc)
@@ -930,25 +942,13 @@ def _in_yaw_frame(x0: F64, u_prev: F64, yaw: bool) -> tuple[F64, F64]:
 
 
 @njit(cache=True)
-def _causal_gradient(
-    maps: tuple[F64, F64, F64, F64],
-    xc: F64,
-    xr: F64,
-    sustained: F64,
-    cue: F64,
-    split_active: bool,
-    u_prev: F64,
-    jerk_g0: F64,
-) -> F64:
-    """The QP's gradient ``f`` (n_u,) with the causal reference: ``fx xc + fxr xr + fur s``,
-    plus ``fut (cue - s)`` when the cue split is active (else that part is zero), less the
-    jerk cost's ``g0 u_prev`` on the first move (``jerk_g0`` empty: no jerk cost)."""
-    fx, fxr, fur, fut = maps
+def _gradient(fx: F64, xc: F64, terms: tuple, u_prev: F64, jerk_g0: F64) -> F64:
+    """The QP's gradient ``f`` (n_u,): ``fx xc`` plus the reference's terms ``m v`` for the
+    ``(m, v)`` pairs of ``terms`` in order, less the jerk cost's ``g0 u_prev`` on the first
+    move (``jerk_g0`` empty: no jerk cost)."""
     f = np.dot(fx, xc)
-    f += np.dot(fxr, xr)
-    f += np.dot(fur, sustained)
-    if split_active:
-        f += np.dot(fut, cue - sustained)
+    for term in literal_unroll(terms):
+        f += np.dot(term[0], term[1])
     for i in range(jerk_g0.size):
         f[i] -= jerk_g0[i] * u_prev[i]
     return f
@@ -1175,10 +1175,12 @@ class MPCWashout:
         self._ves_d = self.vestibular.ss.discretize(self.dt_s)
         self._a0 = np.ascontiguousarray(p.pred.steps[0].a)
         self._b0 = np.ascontiguousarray(p.pred.steps[0].b)
-        # the causal reference's gradient maps: fx x0 + fxr x_ref + fur sustained + fut transient
+        # the gradient's maps: fx x0, plus fr r (preview) or, with the causal reference,
+        # fxr x_ref + fur sustained + fut transient
+        fr = p.cost.fr
         self._gradient_maps = tuple(
             np.ascontiguousarray(m)
-            for m in (p.cost.fx, *(p.cost.fr @ r for r in (p.ref_x, p.ref_u, p.ref_u_transient)))
+            for m in (p.cost.fx, fr, *(fr @ r for r in (p.ref_x, p.ref_u, p.ref_u_transient)))
         )
         self._jerk_g0 = np.zeros(0) if p.jerk_g0 is None else np.asarray(p.jerk_g0, dtype=float)
         self._split = CueSplit(
@@ -1414,7 +1416,7 @@ class MPCWashout:
 
     # -- internals --------------------------------------------------------------------------
     _LANE_STATE = ("_x", "_u_prev", "_cue", "_xr", "_t_s", "_plan", "_plan_age", "_x_at_plan",
-                   "_have_plan")  # fmt: skip
+                   "_have_plan", "_ll0")  # fmt: skip
     """What the rough-air controller takes from this one to plan a step."""
     _PLAN_STATE = ("_plan", "_plan_age", "_x_at_plan", "_have_plan")
     """What it hands back."""
@@ -1461,16 +1463,15 @@ class MPCWashout:
             # frame (what the head feels); the cost's model states are expressed in it.
             cy, sy = math.cos(x0[5]), math.sin(x0[5])
         xc, u_prev = _in_yaw_frame(x0, self._u_prev, yaw)
+        fx, fr, fxr, fur, fut = self._gradient_maps
         if self.params.reference == "preview":
-            f = p.cost.fx @ xc + p.cost.fr @ self._reference_horizon()
-            if p.jerk_g0 is not None:
-                f[:6] -= p.jerk_g0 * u_prev
+            terms: tuple = ((fr, self._reference_horizon()),)
         else:
-            split = self._split
-            f = _causal_gradient(
-                self._gradient_maps, xc, self._xr, split.sustained, self._cue, split.active,
-                u_prev, self._jerk_g0,
-            )  # fmt: skip
+            sus = self._split.sustained
+            terms = ((fxr, self._xr), (fur, sus))
+            if self._split.active:  # else the transient part is zero
+                terms = (*terms, (fut, self._cue - sus))
+        f = _gradient(fx, xc, terms, u_prev, self._jerk_g0)
         bl, bu = self._constraint_rows(x0)
         a_changed = True
         lb, ub, n_static = p.lb, p.ub, self._m_box
@@ -1486,8 +1487,9 @@ class MPCWashout:
         res = self.backend.solve(self._h, f, a_qp, bl, bu, lb, ub, a_changed, n_static, a_dyn_t=a_t)
         st.solve_times_s.append(res.solve_time_s)
         st.iterations.append(res.iterations)
-        x_qp = res.x
+        x_qp = None if res.x is None else np.asarray(res.x, dtype=np.float64)
         solve_s = res.solve_time_s
+        soft_step = False
         if res.status != "optimal" and self.params.soft_price is not None:
             # No plan meets every row (or the active set cycled on a degenerate set of rows):
             # plan the least-violating recovery instead of coasting.
@@ -1502,6 +1504,7 @@ class MPCWashout:
                 st.max_slack = max(st.max_slack, soft.max_slack)
                 st.slack_sum += float(soft.slack.sum())
                 x_qp = soft.x
+                soft_step = True
         elif res.status != "optimal":
             x_qp = None
         if x_qp is None or not all_finite(x_qp):
@@ -1511,7 +1514,6 @@ class MPCWashout:
         if budget is not None and solve_s > budget:
             st.fallbacks["overrun"] += 1
             return None
-        soft_step = x_qp is not res.x
         plan = x_qp
         if yaw:  # the plan is kept as fixed-frame inputs
             plan = _moves_in_fixed_frame(x_qp, cy, sy)
@@ -1576,46 +1578,44 @@ class MPCWashout:
         recover = self.params.soft_price is None and self._recovering(x0, jac[0])
         self.stats.recoveries += int(recover)
         brake, jac_la, lf_map = _leg_rows(
-            x0, pbar, vbar, lbar, jac, *self._leg_row_args[recover], self._a_full[m2:], bl, bu
+            x0, pbar, vbar, lbar, jac, self._leg_row_args[recover], self._a_full[m2:], bl, bu
         )
         self._rod_lin = (jac, brake, jac_la)
         self._lf_map = lf_map
 
-    def _leg_row_arguments(self, recover: bool) -> tuple[tuple, ...]:
+    def _leg_row_arguments(self, recover: bool) -> _LegRowArgs:
         """:func:`_leg_rows`' constant arguments; ``recover`` drops the stopping envelope and
         lifts the leg-speed, acceleration and force bounds (see :meth:`_recovering`)."""
         prm, rods = self.params, self.problem.rods
-        brake_acc = prm.rod_brake_acc_mps2
-        leg_vel = math.inf if prm.leg_vel_max_mps is None else prm.leg_vel_max_mps
-        brake_args = (
-            brake_acc is not None and not recover,
-            np.asarray(self.limits.acc_max, dtype=float),
-            float(leg_vel),
-            float(brake_acc or 1.0),
-            float(self.dt_s),
-        )
-        vmax = 1e9 if recover else float(prm.leg_vel_max_mps or 0.0)
-        rod_args = (rods.p, rods.v, rods.px, rods.vx, float(rods.lo), float(rods.hi),
-                    self._rod_lo_adj, self._rod_hi_adj, self._leg_layout[0], vmax)  # fmt: skip
+        m_lv, la_row, lf_row = self._leg_layout
         if self._m_la or self._m_lf:
             prv, nxt, inv_dt = self._la_fd
             pts = (self._la_pt.astype(np.int64), prv.astype(np.int64), nxt.astype(np.int64),
                    np.asarray(inv_dt, dtype=float))  # fmt: skip
         else:
             pts = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
-        amax = 1e9 if recover else float(prm.leg_acc_max_mps2 or 0.0)
-        _m_lv, la_row, lf_row = self._leg_layout
-        la_args = (*pts, la_row, amax)
-        fmax = 1e9 if recover else float(prm.leg_force_max_n or 0.0) * 1e-3
-        lf_args = (lf_row, fmax, *self.payload.kernel_args)
-        return brake_args, rod_args, la_args, lf_args
-
-    def _leg_acc_drift(self, jac: F64, vbar: F64) -> F64:
-        """``J_dot v`` (m/s^2) at the leg-acceleration rows' points, ``(6 n_la,)``: the leg
-        acceleration at a constant pose rate, by a central (last point: backward) difference of
-        the Jacobians along the linearisation trajectory (0 about a held pose)."""
-        prv, nxt, inv_dt = self._la_fd
-        return _leg_acc_drift(jac, vbar, self._la_pt, prv, nxt, inv_dt)
+        lifted = 1e9
+        return _LegRowArgs(
+            rods=rods.kernel_args,
+            lo_adj=self._rod_lo_adj,
+            hi_adj=self._rod_hi_adj,
+            brake_on=prm.rod_brake_acc_mps2 is not None and not recover,
+            acc_max=np.asarray(self.limits.acc_max, dtype=float),
+            leg_vel_cap=math.inf if prm.leg_vel_max_mps is None else float(prm.leg_vel_max_mps),
+            rod_brake_acc=float(prm.rod_brake_acc_mps2 or 1.0),
+            dt_s=float(self.dt_s),
+            m_lv=m_lv,
+            vmax=lifted if recover else float(prm.leg_vel_max_mps or 0.0),
+            la_pt=pts[0],
+            prv=pts[1],
+            nxt=pts[2],
+            inv_dt=pts[3],
+            la_row=la_row,
+            amax=lifted if recover else float(prm.leg_acc_max_mps2 or 0.0),
+            lf_row=lf_row,
+            fmax=lifted if recover else float(prm.leg_force_max_n or 0.0) * 1e-3,
+            payload=self.payload.kernel_args,
+        )
 
     def _transformed_rows(self, cy: float, sy: float) -> F64:
         """All rows on the DAQP variables, ``_a_full T(psi) R^-1``, from pre-multiplied parts.
@@ -1635,7 +1635,8 @@ class MPCWashout:
         _yawed_brake_rows(mix_p, mix_v, self._brk_c, cy, sy, a_t[mb:m2])
         if self.problem.rods is None:
             return a_t
-        tr = self._tr_mix.out if same_yaw else self._tr_mix(cy, sy)
+        moves_rows = self._m_la or self._m_lf  # rows that take T R^-1 itself
+        tr = self._tr_mix(cy, sy) if moves_rows and not same_yaw else self._tr_mix.out
         mix_p, mix_v = (m.kernel_args for m in self._rod_mix)
         leg_lin = (*self._rod_lin, self._lf_map)
         _yawed_leg_rows(mix_p, mix_v, cy, sy, leg_lin, tr, self._leg_layout, a_t[m2:])

@@ -32,6 +32,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from stewart_twin.core.limits import WorkspaceLimits
+from stewart_twin.core.numeric import clip_value
 from stewart_twin.platform.kinematics import (
     GEOMETRY,
     StewartGeometry,
@@ -277,11 +278,19 @@ class RodRows:
         """
         if jac is None or lbar is None:
             lbar, jac = lengths_and_jacobian(pbar, self.geometry)  # (K, 6), (K, 6, 6)
-        self.last_jac = jac
-        a, a_vel = self.envelope_matrix(jac, brake_s, self.p, self.v, out)
+        a = np.empty((self.n_rows, self.p.shape[2])) if out is None else out
+        if not a.flags.c_contiguous:
+            raise ValueError("envelope_rows: out must be C-contiguous")
         c = np.zeros(len(pbar)) if brake_s is None else np.asarray(brake_s, dtype=float)
-        off, off_vel = envelope_offsets(jac, lbar, pbar, self.px, self.vx, x0, c)
-        return a, self.lo - off, self.hi - off, a_vel, off_vel
+        x = np.asarray(x0, dtype=float)
+        lo, hi, a_vel, off_vel = rod_envelope(jac, lbar, pbar, c, self.kernel_args, x, a)
+        return a, lo, hi, a_vel, off_vel
+
+    @property
+    def kernel_args(self) -> tuple[F64, F64, F64, F64, float, float]:
+        """The rod rows as :func:`rod_envelope` takes them: ``P``, ``V``, ``Px``, ``Vx`` (K, 6,
+        n) and the stroke's ``lo``, ``hi`` after the margin (m)."""
+        return self.p, self.v, self.px, self.vx, self.lo, self.hi
 
     @staticmethod
     def envelope_matrix(
@@ -313,6 +322,20 @@ class RodRows:
         c = np.zeros(k) if brake_s is None else np.asarray(brake_s, dtype=float)
         envelope_fill(jac, c, p_cols, v_cols, a, a_vel)
         return a, a_vel
+
+
+@njit(cache=True)
+def rod_envelope(
+    jac: F64, lbar: F64, pbar: F64, brake_s: F64, rods: tuple, x0: F64, a: F64
+) -> tuple[F64, F64, F64, F64]:
+    """:meth:`RodRows.envelope_rows`, compiled: the rows into ``a`` (6K, n); returns the bounds
+    ``lo - off``, ``hi - off`` (6K,) (m) and the leg-rate rows and offsets ``a_vel`` (6K, n),
+    ``off_vel`` (6K,). ``rods``: :attr:`RodRows.kernel_args`."""
+    p, v, px, vx, lo, hi = rods
+    a_vel = np.empty((a.shape[0], p.shape[2]))
+    envelope_fill(jac, brake_s, p, v, a, a_vel)
+    off, off_vel = envelope_offsets(jac, lbar, pbar, px, vx, x0, brake_s)
+    return lo - off, hi - off, a_vel, off_vel
 
 
 @njit(cache=True)
@@ -381,13 +404,7 @@ def affine_points(g2: F64, moves: F64, gx2: F64, x0: F64, lo: F64, hi: F64) -> F
     pts = out.reshape(-1, 6)
     for k in range(pts.shape[0]):
         for j in range(6):
-            # np.maximum's then np.minimum's choice: NaN kept, a tie gives the bound (its zero)
-            v = pts[k, j]
-            if not v > lo[j] and v == v:
-                v = lo[j]
-            if not v < hi[j] and v == v:
-                v = hi[j]
-            pts[k, j] = v
+            pts[k, j] = clip_value(pts[k, j], lo[j], hi[j])
     return pts
 
 
