@@ -60,6 +60,7 @@ from numpy.typing import NDArray
 
 from stewart_twin.core.errors import UserError
 from stewart_twin.core.limits import DOF_NAMES, TABLE4, WorkspaceLimits
+from stewart_twin.core.numeric import clip_value
 from stewart_twin.cues import AircraftCues
 from stewart_twin.cues.base import CueSample
 from stewart_twin.cues.validation import validate_cues
@@ -91,7 +92,7 @@ def _servo_velocity(vel_mps: F64, acc_mps2: F64, half_dt_s: float, limit_mps: fl
     """``vel + acc dt / 2`` clipped to ``+-limit`` (m/s): :meth:`LegStage._sample_velocity`."""
     out = np.empty(vel_mps.shape[0])
     for i in range(vel_mps.shape[0]):
-        out[i] = min(max(vel_mps[i] + half_dt_s * acc_mps2[i], -limit_mps), limit_mps)
+        out[i] = clip_value(vel_mps[i] + half_dt_s * acc_mps2[i], -limit_mps, limit_mps)
     return out
 
 

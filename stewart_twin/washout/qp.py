@@ -292,37 +292,6 @@ class RodRows:
         n) and the stroke's ``lo``, ``hi`` after the margin (m)."""
         return self.p, self.v, self.px, self.vx, self.lo, self.hi
 
-    @staticmethod
-    def envelope_matrix(
-        jac: F64,
-        brake_s: F64 | None,
-        p_cols: F64,
-        v_cols: F64,
-        out: F64 | None = None,
-    ) -> tuple[F64, F64]:
-        """Row matrices ``J_k (P_k + c_k V_k)`` and ``J_k V_k``, stacked (6K, n).
-
-        Parameters
-        ----------
-        jac : ndarray (K, 6, 6)
-            Jacobians ``d l / d pose`` at the rod points (m / m, m / rad).
-        brake_s : ndarray (K,) or None
-            Seconds of travel ``c_k`` (s); ``None``: no envelope term.
-        p_cols, v_cols : ndarray (K, 6, n)
-            Pose and rate of each point as linear maps of the decision variables (for example
-            :attr:`p` and :attr:`v`, or those maps right-multiplied by a change of variables).
-        out : ndarray (6K, n), optional
-            Where to write the rod rows (C-contiguous).
-        """
-        k, _, n = p_cols.shape
-        a = np.empty((6 * k, n)) if out is None else out
-        if not a.flags.c_contiguous:
-            raise ValueError("envelope_matrix: out must be C-contiguous")
-        a_vel = np.empty((6 * k, n))
-        c = np.zeros(k) if brake_s is None else np.asarray(brake_s, dtype=float)
-        envelope_fill(jac, c, p_cols, v_cols, a, a_vel)
-        return a, a_vel
-
 
 @njit(cache=True)
 def rod_envelope(

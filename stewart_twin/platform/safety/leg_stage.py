@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from stewart_twin.core.numeric import clip_value
 from stewart_twin.platform.kinematics import (
     StewartGeometry,
     leg_lengths,
@@ -250,8 +251,7 @@ def _braked(v: F64, t: float, dt: float, lo_b: F64, hi_b: F64) -> F64:
     within this step's Table 4 bounds."""
     out = v * max(0.0, 1.0 - dt / t) if t > 0.0 else np.zeros(v.shape[0])
     for i in range(v.shape[0]):
-        # numpy's maximum / minimum order: a tie (+0 against -0) returns the bound
-        out[i] = min(hi_b[i], max(lo_b[i], out[i]))
+        out[i] = clip_value(out[i], lo_b[i], hi_b[i])
     return out
 
 
